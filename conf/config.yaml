@@ -1,0 +1,8 @@
+# Top-level HOME-lab config: entry points compose it (one override level:
+# defaults <- experiment <- command line).
+defaults:
+  - data: argoverse1
+  - _self_
+
+seed: 0
+work_dir: ${hydra:runtime.cwd}

@@ -1,0 +1,121 @@
+"""Metres <-> pixels: the only place in HOME-lab that knows the pixel convention.
+
+Convention (input raster, output heatmap and sampler grids alike):
+
+* metres are in the target frame, +x forward, +y left, target at (0, 0);
+* an image is indexed ``[row, col]``; ``col`` grows with +x, ``row`` grows with -y
+  (forward points right, left points up in a picture);
+* pixel ``(row, col)`` is the square of side ``resolution_m`` *centred* on
+  ``x = (col - center_px) * resolution_m``, ``y = -(row - center_px) * resolution_m``;
+* by default ``center_px = size_px // 2``, so the target lies at the centre of pixel
+  ``(size_px // 2, size_px // 2)`` (for 224 px: pixel (112, 112)).
+
+Upsampling with ``torch.nn.functional.interpolate(..., align_corners=False)`` by an integer
+factor ``s`` maps output pixel ``j`` to input coordinate ``(j + 0.5) / s - 0.5``; the grid of
+the upsampled image is :meth:`Grid.upsampled`, which keeps metres exact.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+
+@dataclass(frozen=True)
+class Grid:
+    """A square pixel grid centred on the target.
+
+    Attributes:
+        size_px: side of the image in pixels (H = W).
+        resolution_m: pixel side in metres.
+        center_px: pixel coordinate (col = row) of the target; ``size_px // 2`` if None.
+    """
+
+    size_px: int
+    resolution_m: float
+    center_px: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.size_px <= 0:
+            raise ValueError(f"Grid.size_px must be positive, got {self.size_px}")
+        if self.resolution_m <= 0:
+            raise ValueError(f"Grid.resolution_m must be positive, got {self.resolution_m}")
+        if self.center_px is None:
+            object.__setattr__(self, "center_px", float(self.size_px // 2))
+
+    @property
+    def center(self) -> float:
+        assert self.center_px is not None
+        return self.center_px
+
+    @property
+    def extent_m(self) -> float:
+        """Side of the covered square in metres."""
+        return self.size_px * self.resolution_m
+
+    def upsampled(self, factor: int) -> Grid:
+        """Grid of the image upsampled by ``factor`` with bilinear, ``align_corners=False``."""
+        c = factor * self.center + (factor - 1) / 2.0
+        return Grid(self.size_px * factor, self.resolution_m / factor, c)
+
+    # --- numpy ------------------------------------------------------------------------------
+
+    def to_pixels(self, xy_m: np.ndarray) -> np.ndarray:
+        """(..., 2) metres (x, y) -> (..., 2) float pixel coordinates (col, row)."""
+        xy = np.asarray(xy_m, dtype=np.float64)
+        col = xy[..., 0] / self.resolution_m + self.center
+        row = -xy[..., 1] / self.resolution_m + self.center
+        return np.stack([col, row], axis=-1)
+
+    def to_metres(self, colrow: np.ndarray) -> np.ndarray:
+        """(..., 2) pixel coordinates (col, row) -> (..., 2) metres (x, y)."""
+        cr = np.asarray(colrow, dtype=np.float64)
+        x = (cr[..., 0] - self.center) * self.resolution_m
+        y = -(cr[..., 1] - self.center) * self.resolution_m
+        return np.stack([x, y], axis=-1)
+
+    def pixel_index(self, xy_m: np.ndarray) -> np.ndarray:
+        """(..., 2) metres -> (..., 2) int64 (col, row) of the pixel containing each point."""
+        return np.floor(self.to_pixels(xy_m) + 0.5).astype(np.int64)
+
+    def contains(self, xy_m: np.ndarray) -> np.ndarray:
+        """(...,) bool: whether each point falls inside the image."""
+        idx = self.pixel_index(xy_m)
+        return np.all((idx >= 0) & (idx < self.size_px), axis=-1)
+
+    def metres_to_pixels_affine(self) -> np.ndarray:
+        """(3, 3) matrix M with (col, row, 1) = M @ (x, y, 1)."""
+        s = 1.0 / self.resolution_m
+        return np.array(
+            [[s, 0.0, self.center], [0.0, -s, self.center], [0.0, 0.0, 1.0]], dtype=np.float64
+        )
+
+    # --- torch ------------------------------------------------------------------------------
+
+    def pixel_centres_t(
+        self, device: torch.device | None = None, dtype: torch.dtype = torch.float32
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Metres of pixel centres: x of each column (W,), y of each row (H,)."""
+        idx = torch.arange(self.size_px, device=device, dtype=dtype)
+        x = (idx - self.center) * self.resolution_m
+        y = -(idx - self.center) * self.resolution_m
+        return x, y
+
+    def to_metres_t(self, colrow: torch.Tensor) -> torch.Tensor:
+        """(..., 2) pixel coordinates (col, row) -> (..., 2) metres, torch."""
+        x = (colrow[..., 0] - self.center) * self.resolution_m
+        y = -(colrow[..., 1] - self.center) * self.resolution_m
+        return torch.stack([x, y], dim=-1)
+
+    def to_pixels_t(self, xy_m: torch.Tensor) -> torch.Tensor:
+        """(..., 2) metres -> (..., 2) float pixel coordinates (col, row), torch."""
+        col = xy_m[..., 0] / self.resolution_m + self.center
+        row = -xy_m[..., 1] / self.resolution_m + self.center
+        return torch.stack([col, row], dim=-1)
+
+
+#: The paper's grids: input raster 224 px at 0.5 m (+-56 m), output heatmap 288 px (+-72 m).
+PAPER_INPUT_GRID = Grid(224, 0.5)
+PAPER_OUTPUT_GRID = Grid(288, 0.5)
