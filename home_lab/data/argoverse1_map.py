@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from home_lab.data.errors import DataError
-from home_lab.data.lanes import LaneIndex, offset_polyline
+from home_lab.data.lanes import LaneIndex, offset_polylines
 from home_lab.types import DEFAULT_LANE_WIDTH_M, LocalMap, Polylines, TurnDirection
 
 _XML_RE = re.compile(r"pruned_argoverse_([A-Z]+)_(\d+)_vector_map\.xml$")
@@ -201,18 +201,14 @@ class Argoverse1Map:
         c, s = np.cos(heading), np.sin(heading)
         rot = np.array([[c, -s], [s, c]])  # local -> city
         idx = self.lanes_near(origin, radius_m)
-        center, left, right = [], [], []
+        center = Polylines.from_list([self.lanes[i].centerline for i in idx])
+        center = Polylines(((center.points - origin) @ rot).astype(np.float32), center.offsets)
         half = 0.5 * self.lane_width_m
-        for i in idx:
-            local = ((self.lanes[i].centerline - origin) @ rot).astype(np.float32)
-            center.append(local)
-            left.append(offset_polyline(local, half))
-            right.append(offset_polyline(local, -half))
         drivable, transform = self._drivable_crop(origin, rot, radius_m)
         return LocalMap(
-            centerlines=Polylines.from_list(center),
-            left_boundaries=Polylines.from_list(left),
-            right_boundaries=Polylines.from_list(right),
+            centerlines=center,
+            left_boundaries=offset_polylines(center, half),
+            right_boundaries=offset_polylines(center, -half),
             turn_direction=self._turn[idx],
             is_intersection=self._inter[idx],
             has_traffic_control=self._ctrl[idx],

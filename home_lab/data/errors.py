@@ -18,5 +18,10 @@ class DataError(ValueError):
         self.path = Path(path)
         self.field = field
         self.reason = reason or field or "invalid"
+        self.message = message
         where = f"{self.path}" + (f" [{field}]" if field else "")
         super().__init__(f"{where}: {message}")
+
+    def __reduce__(self) -> tuple[type, tuple[Path, str, str, str]]:
+        # keeps the exception picklable across worker processes
+        return (DataError, (self.path, self.field, self.message, self.reason))

@@ -6,6 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from home_lab.types import Polylines
+
 
 def offset_polyline(points: np.ndarray, offset_m: float) -> np.ndarray:
     """Shift a polyline sideways by ``offset_m`` (positive = to its left).
@@ -81,3 +83,28 @@ class LaneIndex:
         dx = np.maximum(np.maximum(box[:, 0] - center[0], center[0] - box[:, 2]), 0.0)
         dy = np.maximum(np.maximum(box[:, 1] - center[1], center[1] - box[:, 3]), 0.0)
         return cand[dx * dx + dy * dy <= radius_m * radius_m]
+
+
+def offset_polylines(lines: Polylines, offset_m: float) -> Polylines:
+    """:func:`offset_polyline` applied to every polyline of a flat set at once (vectorised).
+
+    Args:
+        lines: L polylines, each with >= 1 vertex.
+        offset_m: signed lateral offset in metres (positive = left).
+    """
+    pts = lines.points.astype(np.float64)
+    n = len(pts)
+    if n == 0:
+        return lines
+    starts, ends = lines.offsets[:-1], lines.offsets[1:] - 1  # first / last vertex of each
+    seg = np.zeros_like(pts)  # seg[i] = direction from vertex i to i + 1 (0 at polyline ends)
+    seg[:-1] = np.diff(pts, axis=0)
+    seg[ends] = 0.0
+    seg /= np.maximum(np.linalg.norm(seg, axis=1, keepdims=True), 1e-9)
+    before = np.zeros_like(seg)  # direction of the segment arriving at vertex i
+    before[1:] = seg[:-1]
+    before[starts] = 0.0
+    tangent = seg + before
+    tangent /= np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-9)
+    normal = np.stack([-tangent[:, 1], tangent[:, 0]], axis=1)
+    return Polylines(points=(pts + offset_m * normal).astype(np.float32), offsets=lines.offsets)

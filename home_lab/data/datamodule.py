@@ -1,0 +1,117 @@
+"""LightningDataModule: preprocess once (rank 0), then serve cached samples."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import lightning as L
+from torch.utils.data import DataLoader
+
+from home_lab.data.dataset import Augmentation, CachedSampleDataset, collate
+from home_lab.data.preprocess import OnError, SampleOptions, cache_dir_for, preprocess_split
+from home_lab.data.sources import SequenceSource
+from home_lab.raster.rasterizer import Rasterizer
+
+
+class HomeDataModule(L.LightningDataModule):
+    """Train / val / test loaders over the preprocessed cache of a source.
+
+    Args:
+        source: the sequences (Argoverse 1, Argoverse 2, synthetic world).
+        cache_root: cache folder; each split lives in a hashed subfolder.
+        rasterizer: draws the model input.
+        sample_options: how scenes are cut into samples.
+        batch_size: samples per batch (per process under DDP).
+        num_workers: DataLoader worker processes.
+        max_agents: A rows of the history tensor.
+        num_future: T_f.
+        augmentation: train-time augmentation (None disables it).
+        preprocess_workers: processes for preprocessing a missing cache.
+        on_error: what preprocessing does with a bad sequence (``raise`` / ``skip``).
+        train_split / val_split / test_split: split names of the source.
+    """
+
+    def __init__(
+        self,
+        source: SequenceSource,
+        cache_root: str | Path,
+        rasterizer: Rasterizer,
+        sample_options: SampleOptions | None = None,
+        batch_size: int = 32,
+        num_workers: int = 0,
+        max_agents: int = 32,
+        num_future: int = 30,
+        augmentation: Augmentation | None = None,
+        preprocess_workers: int = 1,
+        shard_size: int = 1000,
+        on_error: OnError = "skip",
+        train_split: str = "train",
+        val_split: str = "val",
+        test_split: str = "test",
+    ) -> None:
+        super().__init__()
+        self.source = source
+        self.cache_root = Path(cache_root)
+        self.rasterizer = rasterizer
+        self.sample_options = sample_options or SampleOptions(max_agents=max_agents)
+        self.batch_size = batch_size
+        self.num_workers = num_workers
+        self.max_agents = max_agents
+        self.num_future = num_future
+        self.augmentation = augmentation
+        self.preprocess_workers = preprocess_workers
+        self.shard_size = shard_size
+        self.on_error: OnError = on_error
+        self.splits = {"train": train_split, "val": val_split, "test": test_split}
+
+    def split_dir(self, split: str) -> Path:
+        return cache_dir_for(self.cache_root, self.splits[split], self.source, self.sample_options)
+
+    def prepare_split(self, split: str) -> Path:
+        """Preprocess ``split`` if its cache is missing or incomplete; returns the cache dir."""
+        out = self.split_dir(split)
+        if not (out / "manifest.json").exists():
+            preprocess_split(
+                self.source,
+                self.splits[split],
+                self.cache_root,
+                self.sample_options,
+                shard_size=self.shard_size,
+                workers=self.preprocess_workers,
+                on_error=self.on_error,
+            )
+        return out
+
+    def prepare_data(self) -> None:
+        for split in ("train", "val"):
+            self.prepare_split(split)
+
+    def dataset(self, split: str, augment: bool = False) -> CachedSampleDataset:
+        return CachedSampleDataset(
+            self.split_dir(split),
+            self.rasterizer,
+            max_agents=self.max_agents,
+            num_future=self.num_future,
+            augmentation=self.augmentation if augment else None,
+        )
+
+    def _loader(self, split: str, train: bool) -> DataLoader:
+        return DataLoader(
+            self.dataset(split, augment=train),
+            batch_size=self.batch_size,
+            shuffle=train,
+            drop_last=train,
+            num_workers=self.num_workers,
+            collate_fn=collate,
+            persistent_workers=self.num_workers > 0,
+            pin_memory=False,
+        )
+
+    def train_dataloader(self) -> DataLoader:
+        return self._loader("train", train=True)
+
+    def val_dataloader(self) -> DataLoader:
+        return self._loader("val", train=False)
+
+    def test_dataloader(self) -> DataLoader:
+        return self._loader("test", train=False)

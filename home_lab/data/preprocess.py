@@ -1,0 +1,181 @@
+"""Preprocessing: a split of a source -> cache shards of AgentSamples, in parallel, resumable."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from collections import Counter
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+from rich.console import Console
+from rich.progress import Progress
+
+from home_lab.data.cache import VERSION, encode_sample, read_footer, write_shard
+from home_lab.data.errors import DataError
+from home_lab.data.sample import build_sample
+from home_lab.data.sources import SequenceSource
+
+OnError = Literal["raise", "skip"]
+_MAX_EXAMPLES = 5
+
+
+@dataclass(frozen=True)
+class SampleOptions:
+    """How a Scene is cut into an AgentSample (see :func:`build_sample`)."""
+
+    max_agents: int = 32
+    map_radius_m: float = 80.0
+    neighbour_radius_m: float = 100.0
+
+
+@dataclass
+class Summary:
+    """What a preprocessing run wrote and skipped."""
+
+    split: str
+    cache_dir: str
+    written: int = 0
+    skipped: dict[str, int] = field(default_factory=dict)
+    examples: list[str] = field(default_factory=list)
+    shards: int = 0
+    shards_reused: int = 0
+    bytes: int = 0
+
+
+def cache_dir_for(
+    cache_root: Path, split: str, source: SequenceSource, opts: SampleOptions
+) -> Path:
+    """Folder of one split's cache; its name hashes everything that changes the samples."""
+    key = json.dumps(
+        {
+            "version": VERSION,
+            "source": type(source).__name__,
+            "num_history": getattr(source, "num_history", None),
+            "lane_width": source.derived_lane_width_m,
+            **asdict(opts),
+        },
+        sort_keys=True,
+    )
+    return Path(cache_root) / f"{split}-{hashlib.sha1(key.encode()).hexdigest()[:10]}"
+
+
+def process_shard(
+    source: SequenceSource, items: list[Path], out: Path, opts: SampleOptions, on_error: OnError
+) -> dict[str, Any]:
+    """Turn ``items`` into one shard at ``out``; returns the shard's statistics."""
+    blobs, ids = [], []
+    skipped: Counter[str] = Counter()
+    examples: list[str] = []
+    for item in items:
+        try:
+            scene = source.load(item)
+            sample = build_sample(
+                scene, opts.max_agents, opts.map_radius_m, opts.neighbour_radius_m
+            )
+        except DataError as exc:
+            if on_error == "raise":
+                raise
+            skipped[exc.reason] += 1
+            if len(examples) < _MAX_EXAMPLES:
+                examples.append(str(exc))
+            continue
+        blobs.append(encode_sample(sample, source.derived_lane_width_m))
+        ids.append(sample.seq_id)
+    stats = {
+        "first_item": items[0].name,
+        "n_items": len(items),
+        "written": len(blobs),
+        "skipped": dict(skipped),
+        "examples": examples,
+    }
+    write_shard(out, blobs, ids, stats)
+    return stats
+
+
+def _shard_done(path: Path, items: list[Path]) -> dict[str, Any] | None:
+    """The stats of an existing, whole shard made from the same items, else None."""
+    if not path.exists():
+        return None
+    try:
+        stats = read_footer(path)["stats"]
+    except DataError:
+        return None
+    same = stats.get("first_item") == items[0].name and stats.get("n_items") == len(items)
+    return stats if same else None
+
+
+def preprocess_split(
+    source: SequenceSource,
+    split: str,
+    cache_root: Path,
+    opts: SampleOptions,
+    shard_size: int = 1000,
+    workers: int = 1,
+    on_error: OnError = "raise",
+    console: Console | None = None,
+) -> Summary:
+    """Convert one split into cache shards; reruns do only the shards that are missing.
+
+    Args:
+        source: where sequences come from.
+        split: train / val / test.
+        cache_root: the data set's cache folder; the split goes into a hashed subfolder.
+        opts: sample options.
+        shard_size: sequences per shard.
+        workers: processes (1 = in this process).
+        on_error: ``raise`` stops at the first bad sequence; ``skip`` counts and goes on.
+        console: where progress and the summary go.
+    """
+    if on_error not in ("raise", "skip"):
+        raise ValueError(f"on_error: expected 'raise' or 'skip', got {on_error!r}")
+    if shard_size < 1:
+        raise ValueError(f"shard_size: expected >= 1, got {shard_size}")
+    items = source.discover(split)
+    out_dir = cache_dir_for(cache_root, split, source, opts)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    chunks = [items[i : i + shard_size] for i in range(0, len(items), shard_size)]
+    paths = [out_dir / f"shard_{i:05d}.bin" for i in range(len(chunks))]
+    stats: dict[int, dict[str, Any]] = {}
+    for i, (p, chunk) in enumerate(zip(paths, chunks, strict=True)):
+        done = _shard_done(p, chunk)
+        if done is not None:
+            stats[i] = done
+    todo = [i for i in range(len(chunks)) if i not in stats]
+    summary = Summary(split=split, cache_dir=str(out_dir), shards=len(chunks))
+    summary.shards_reused = len(stats)
+    console = console or Console(stderr=True)
+    with Progress(console=console, transient=False) as bar:
+        task = bar.add_task(f"preprocess {split}", total=len(items))
+        bar.advance(task, sum(len(chunks[i]) for i in stats))
+        if workers <= 1:
+            for i in todo:
+                stats[i] = process_shard(source, chunks[i], paths[i], opts, on_error)
+                bar.advance(task, len(chunks[i]))
+        else:
+            with ProcessPoolExecutor(max_workers=workers) as pool:
+                futs = {
+                    pool.submit(process_shard, source, chunks[i], paths[i], opts, on_error): i
+                    for i in todo
+                }
+                for fut in as_completed(futs):
+                    stats[futs[fut]] = fut.result()
+                    bar.advance(task, len(chunks[futs[fut]]))
+    skipped: Counter[str] = Counter()
+    for s in stats.values():
+        summary.written += s["written"]
+        skipped.update(s["skipped"])
+        summary.examples += s["examples"][: _MAX_EXAMPLES - len(summary.examples)]
+    summary.skipped = dict(skipped)
+    summary.bytes = sum(p.stat().st_size for p in paths)
+    _write_json(out_dir / "manifest.json", asdict(summary))
+    return summary
+
+
+def _write_json(path: Path, obj: Any) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(obj, indent=2))
+    os.replace(tmp, path)
