@@ -223,8 +223,11 @@ def _track_arrays(
     codes = codes.astype(np.int64)
     n = len(uniques)
     slot = codes * n_steps + df["timestep"].to_numpy(np.int64)
-    if len(np.unique(slot)) != len(slot):
-        raise DataError(path, "timestep", "a track has duplicate timesteps", "duplicate_timestamp")
+    uniq, counts = np.unique(slot, return_counts=True)
+    if (counts > 1).any():
+        dup = int(uniq[np.argmax(counts > 1)])
+        msg = f"track {uniques[dup // n_steps]} has several rows for timestep {dup % n_steps}"
+        raise DataError(path, "timestep", msg, "duplicate_timestamp")
     positions = np.zeros((n * n_steps, 2), np.float64)
     headings = np.zeros(n * n_steps, np.float64)
     valid = np.zeros(n * n_steps, bool)

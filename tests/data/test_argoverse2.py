@@ -1,0 +1,391 @@
+"""Argoverse 2 reader, on the real scenario in tests/fixtures/av2_sample (CC BY-NC-SA 4.0)."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from matplotlib.path import Path as MplPath
+
+from home_lab.data.argoverse2 import discover_scenarios, load_scenario
+from home_lab.data.argoverse2_map import Argoverse2Map, midpoint_centerline, resample_polyline
+from home_lab.data.errors import DataError
+from home_lab.data.sample import build_sample
+from home_lab.types import AgentSample, AgentType, LocalMap, Scene
+
+FIXTURE = Path(__file__).resolve().parents[1] / "fixtures" / "av2_sample"
+SCENARIO_ID = "0a1e6f0a-1817-4a98-b02e-db8c9327d151"
+SCENARIO = FIXTURE / SCENARIO_ID
+PARQUET = SCENARIO / f"scenario_{SCENARIO_ID}.parquet"
+MAP_JSON = SCENARIO / f"log_map_archive_{SCENARIO_ID}.json"
+
+
+@pytest.fixture(scope="module")
+def table() -> pd.DataFrame:
+    return pd.read_parquet(PARQUET)
+
+
+@pytest.fixture(scope="module")
+def raw_map() -> dict:
+    return json.loads(MAP_JSON.read_text())
+
+
+@pytest.fixture(scope="module")
+def scene() -> Scene:
+    return load_scenario(SCENARIO)
+
+
+@pytest.fixture(scope="module")
+def sample(scene: Scene) -> AgentSample:
+    return build_sample(scene, max_agents=64, map_radius_m=80.0, neighbour_radius_m=1e4)
+
+
+def _focal(table: pd.DataFrame) -> pd.DataFrame:
+    return table[table.track_id == table.focal_track_id.iloc[0]].sort_values("timestep")
+
+
+def _to_local(xy: np.ndarray, origin: np.ndarray, heading: float) -> np.ndarray:
+    """Reference city -> target frame: rotate (xy - origin) by -heading."""
+    d = xy - origin
+    c, s = np.cos(heading), np.sin(heading)
+    return np.stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]], axis=1)
+
+
+def _point_segment_distance(p: np.ndarray, line: np.ndarray) -> np.ndarray:
+    """(P,) distance of points (P, 2) to a polyline (N, 2)."""
+    a, ab = line[:-1], np.diff(line, axis=0)
+    t = np.clip(((p[:, None] - a) * ab).sum(-1) / np.maximum((ab * ab).sum(-1), 1e-12), 0, 1)
+    return np.linalg.norm(p[:, None] - (a + t[..., None] * ab), axis=-1).min(axis=1)
+
+
+# --- the real scenario --------------------------------------------------------------------
+
+
+def test_scene_matches_parquet(scene: Scene, table: pd.DataFrame) -> None:
+    assert scene.seq_id == SCENARIO_ID and scene.city == "austin"
+    assert scene.positions.shape == (table.track_id.nunique(), 110, 2)
+    assert (scene.num_history, scene.num_future) == (50, 60)
+    assert scene.valid.sum() == len(table)
+    np.testing.assert_allclose(np.diff(scene.timestamps), 0.1, atol=1e-6)
+    assert scene.track_ids[scene.target_index] == table.focal_track_id.iloc[0]
+    expected = {"vehicle": AgentType.VEHICLE, "pedestrian": AgentType.PEDESTRIAN}
+    for row in table.drop_duplicates("track_id").itertuples():
+        i = scene.track_ids.index(row.track_id)
+        if row.track_id == row.focal_track_id:
+            want = AgentType.TARGET
+        elif row.track_id == "AV":
+            want = AgentType.AV
+        else:
+            want = expected.get(row.object_type, AgentType.OTHER)
+        assert scene.agent_types[i] == want, row.track_id
+        rows = table[table.track_id == row.track_id]
+        np.testing.assert_array_equal(
+            scene.positions[i, rows.timestep], rows[["position_x", "position_y"]]
+        )
+        np.testing.assert_array_equal(scene.headings[i, rows.timestep], rows.heading)
+    assert np.all(scene.positions[~scene.valid] == 0) and np.all(scene.headings[~scene.valid] == 0)
+
+
+def test_target_at_origin_heading_along_x(sample: AgentSample, table: pd.DataFrame) -> None:
+    focal = _focal(table)
+    last = focal[focal.timestep == 49]
+    np.testing.assert_allclose(sample.origin, last[["position_x", "position_y"]].to_numpy()[0])
+    assert sample.heading == pytest.approx(float(last.heading.iloc[0]))
+    np.testing.assert_allclose(sample.history[0, -1], 0.0, atol=1e-4)
+    step = sample.history[0, -1] - sample.history[0, -5]  # last observed displacement
+    assert abs(np.arctan2(step[1], step[0])) < 0.1 and step[0] > 0.5
+
+
+def test_future_known_and_in_target_frame(sample: AgentSample, table: pd.DataFrame) -> None:
+    focal = _focal(table)
+    assert sample.future is not None and sample.future_valid is not None
+    assert sample.future.shape == (60, 2) and sample.future_valid.all()
+    fut_city = focal[focal.timestep >= 50][["position_x", "position_y"]].to_numpy()
+    ref = _to_local(fut_city, sample.origin, sample.heading)
+    np.testing.assert_allclose(sample.future, ref, atol=1e-4)
+
+
+def test_round_trip_sample_to_city(sample: AgentSample, table: pd.DataFrame) -> None:
+    for a, tid in enumerate(sample.track_ids):
+        rows = table[(table.track_id == tid) & (table.timestep < 50)]
+        city = sample.to_city(sample.history[a, rows.timestep.to_numpy()])
+        np.testing.assert_allclose(city, rows[["position_x", "position_y"]], atol=1e-4)
+        assert sample.history_valid[a].sum() == len(rows)
+
+
+def test_lanes_near_target(sample: AgentSample, raw_map: dict) -> None:
+    lm = sample.map
+    assert lm.num_lanes > 0
+    dist = min(_point_segment_distance(np.zeros((1, 2)), c)[0] for c in lm.centerlines.to_list())
+    assert dist < 2.0
+    assert not lm.has_traffic_control.any() and not lm.turn_direction.any()
+    assert lm.is_intersection.any() and not lm.is_intersection.all()
+
+
+def test_boundaries_are_the_map_and_centerlines_match_av2(
+    sample: AgentSample, raw_map: dict
+) -> None:
+    city_map = Argoverse2Map.from_json(MAP_JSON)
+    lm = sample.map
+    ids = city_map.lane_ids[city_map.lanes_near(sample.origin, 80.0)]
+    assert len(ids) == lm.num_lanes
+    for i, lane_id in enumerate(ids):
+        raw = raw_map["lane_segments"][str(lane_id)]
+        xy = {
+            k: np.array([(p["x"], p["y"]) for p in raw[k]])
+            for k in raw
+            if "line" in k or "bound" in k
+        }
+        ref_left = _to_local(xy["left_lane_boundary"], sample.origin, sample.heading)
+        np.testing.assert_allclose(lm.left_boundaries[i], ref_left, atol=1e-3)
+        ref_right = _to_local(xy["right_lane_boundary"], sample.origin, sample.heading)
+        np.testing.assert_allclose(lm.right_boundaries[i], ref_right, atol=1e-3)
+        # Argoverse's own centerline (stored in the archive) as the reference: every derived
+        # vertex lies on it within 0.25 m and the ends coincide within 0.1 m
+        ref_center = _to_local(xy["centerline"], sample.origin, sample.heading)
+        assert _point_segment_distance(lm.centerlines[i], ref_center).max() < 0.25
+        np.testing.assert_allclose(lm.centerlines[i][[0, -1]], ref_center[[0, -1]], atol=0.1)
+        assert lm.is_intersection[i] == raw["is_intersection"]
+
+
+def _pixel_centres_city(lm: LocalMap, origin: np.ndarray, heading: float) -> np.ndarray:
+    """(H * W, 2) city metres of every mask pixel centre, via the inverse of the transform."""
+    h, w = lm.drivable.shape
+    cols, rows = np.meshgrid(np.arange(w), np.arange(h))
+    px = np.stack([cols.ravel(), rows.ravel(), np.ones(h * w)])
+    local = (np.linalg.inv(lm.drivable_transform) @ px)[:2].T
+    c, s = np.cos(heading), np.sin(heading)
+    return local @ np.array([[c, -s], [s, c]]).T + origin
+
+
+def test_drivable_area_matches_polygons(sample: AgentSample, raw_map: dict) -> None:
+    lm = sample.map
+    assert lm.drivable.shape == (321, 321) and lm.drivable.dtype == bool
+    col, row, _ = lm.drivable_transform @ np.array([0.0, 0.0, 1.0])
+    assert (col, row) == (160.0, 160.0) and lm.drivable[160, 160]
+    # 0.5 m/px, +y up: one metre to the left of the target is two rows up
+    np.testing.assert_allclose(lm.drivable_transform @ [0.0, 1.0, 1.0], [160.0, 158.0, 1.0])
+    centres = _pixel_centres_city(lm, sample.origin, sample.heading)
+    inside = np.zeros(len(centres), bool)
+    for area in raw_map["drivable_areas"].values():
+        poly = np.array([(p["x"], p["y"]) for p in area["area_boundary"]])
+        inside |= MplPath(poly).contains_points(centres)
+    inside = inside.reshape(lm.drivable.shape)
+    assert inside.sum() > 1000
+    agree = (inside == lm.drivable).mean()
+    assert agree > 0.995, agree
+
+
+def test_lane_selection_equals_brute_force(scene: Scene) -> None:
+    city_map = scene.map
+    assert isinstance(city_map, Argoverse2Map)
+    rng = np.random.default_rng(0)
+    pts = np.concatenate([np.concatenate([ln.left, ln.right]) for ln in city_map.lanes])
+    for _ in range(20):
+        center = pts[rng.integers(len(pts))] + rng.normal(0, 15, 2)
+        radius = float(rng.uniform(2, 40))
+        want = []
+        for i, ln in enumerate(city_map.lanes):
+            both = np.concatenate([ln.left, ln.right])
+            lo, hi = both.min(0), both.max(0)
+            gap = np.maximum(np.maximum(lo - center, center - hi), 0)
+            if np.hypot(*gap) <= radius:
+                want.append(i)
+        got = city_map.lanes_near(center, radius)
+        np.testing.assert_array_equal(np.sort(got), want)
+        near_vertex = [
+            i
+            for i, ln in enumerate(city_map.lanes)
+            if np.linalg.norm(np.concatenate([ln.left, ln.right]) - center, axis=1).min() <= radius
+        ]
+        assert set(near_vertex) <= set(got.tolist())
+
+
+def test_lane_types_filter() -> None:
+    vehicle_only = Argoverse2Map.from_json(MAP_JSON, lane_types=("VEHICLE",))
+    raw = json.loads(MAP_JSON.read_text())["lane_segments"]
+    want = sorted(int(k) for k, v in raw.items() if v["lane_type"] == "VEHICLE")
+    assert sorted(vehicle_only.lane_ids.tolist()) == want
+
+
+# --- centerline geometry, analytic --------------------------------------------------------
+
+
+def test_resample_polyline_even_arc_length() -> None:
+    # an L of legs 3 m and 1 m: 5 points every 1 m, the corner is a vertex; a repeated
+    # vertex changes nothing
+    line = np.array([[0.0, 0.0], [3.0, 0.0], [3.0, 0.0], [3.0, 1.0]])
+    out = resample_polyline(line, 5)
+    np.testing.assert_allclose(out, [[0, 0], [1, 0], [2, 0], [3, 0], [3, 1]], atol=1e-12)
+    np.testing.assert_allclose(resample_polyline(np.array([[2.0, 5.0]] * 3), 4), [[2, 5]] * 4)
+
+
+def test_midpoint_centerline_between_unequal_boundaries() -> None:
+    # left y = 2 with 2 vertices, right y = -2 with 7 vertices, both x 0 -> 10
+    left = np.array([[0.0, 2.0], [10.0, 2.0]])
+    right = np.stack([np.linspace(0, 10, 7), np.full(7, -2.0)], axis=1)
+    center = midpoint_centerline(left, right, spacing_m=2.0)
+    np.testing.assert_allclose(center, np.stack([np.linspace(0, 10, 6), np.zeros(6)], 1))
+
+
+# --- discovery ----------------------------------------------------------------------------
+
+
+def test_discover_scenarios(tmp_path: Path) -> None:
+    assert discover_scenarios(FIXTURE) == [SCENARIO]
+    for name in ("c", "a", "b"):
+        (tmp_path / "val" / name).mkdir(parents=True)
+        (tmp_path / "val" / name / f"scenario_{name}.parquet").touch()
+    (tmp_path / "val" / "not_a_scenario").mkdir()
+    found = discover_scenarios(tmp_path, "val")
+    assert [p.name for p in found] == ["a", "b", "c"]
+    with pytest.raises(DataError, match="does not exist"):
+        discover_scenarios(tmp_path, "train")
+    with pytest.raises(DataError, match="expected one of"):
+        discover_scenarios(tmp_path, "validation")
+
+
+# --- bad input: each names the file and what is wrong ------------------------------------
+
+
+def _copy_scenario(tmp_path: Path) -> Path:
+    dst = tmp_path / SCENARIO_ID
+    shutil.copytree(SCENARIO, dst)
+    return dst
+
+
+def _edit_table(edit: Callable[[pd.DataFrame], pd.DataFrame]) -> Callable[[Path], Path]:
+    def apply(scenario: Path) -> Path:
+        path = scenario / PARQUET.name
+        edit(pd.read_parquet(path)).to_parquet(path)
+        return path
+
+    return apply
+
+
+def _edit_map(edit: Callable[[dict], object]) -> Callable[[Path], Path]:
+    def apply(scenario: Path) -> Path:
+        path = scenario / MAP_JSON.name
+        data = json.loads(path.read_text())
+        edit(data)
+        path.write_text(json.dumps(data))
+        return path
+
+    return apply
+
+
+def _write(name: str, content: bytes) -> Callable[[Path], Path]:
+    def apply(scenario: Path) -> Path:
+        (scenario / name).write_bytes(content)
+        return scenario / name
+
+    return apply
+
+
+def _remove(name: str) -> Callable[[Path], Path]:
+    def apply(scenario: Path) -> Path:
+        (scenario / name).unlink()
+        return scenario
+
+    return apply
+
+
+def _nan_x(df: pd.DataFrame) -> pd.DataFrame:
+    df.loc[df.index[7], "position_x"] = np.nan
+    return df
+
+
+def _focal_rows(df: pd.DataFrame) -> pd.Series:
+    return df.track_id == df.focal_track_id
+
+
+def _first_lane(data: dict) -> dict:
+    return next(iter(data["lane_segments"].values()))
+
+
+#: case -> (how to break a copy of the scenario, the field the error names, its reason)
+BAD_INPUTS = {
+    "missing_column": (
+        _edit_table(lambda d: d.drop(columns=["heading"])),
+        "heading",
+        "missing_column",
+    ),
+    "non_numeric": (
+        _edit_table(lambda d: d.assign(position_y=d.position_y.astype(str))),
+        "position_y",
+        "non_numeric",
+    ),
+    "nan": (_edit_table(_nan_x), "position_x", "nan"),
+    "no_focal_track": (
+        _edit_table(lambda d: d[~_focal_rows(d)]),
+        "focal_track_id",
+        "no_agent",
+    ),
+    "short_focal_history": (
+        _edit_table(lambda d: d[~(_focal_rows(d) & d.timestep.between(10, 20))]),
+        "timestep",
+        "short_history",
+    ),
+    "focal_missing_last_observed": (
+        _edit_table(lambda d: d[~(_focal_rows(d) & (d.timestep == 49))]),
+        "timestep",
+        "short_history",
+    ),
+    "duplicate_timestamp": (
+        _edit_table(lambda d: pd.concat([d, d[_focal_rows(d)].iloc[[30]]])),
+        "timestep",
+        "duplicate_timestamp",
+    ),
+    "unknown_object_type": (
+        _edit_table(lambda d: d.assign(object_type=d.object_type.replace("static", "tree"))),
+        "object_type",
+        "unknown_type",
+    ),
+    "corrupt_parquet": (_write(PARQUET.name, b"PAR1 not really a parquet file"), "", "unreadable"),
+    "missing_parquet": (_remove(PARQUET.name), "scenario_*.parquet", "missing_scenario"),
+    "missing_map": (_remove(MAP_JSON.name), "log_map_archive_*.json", "missing_map"),
+    "truncated_map": (_write(MAP_JSON.name, MAP_JSON.read_bytes()[:5000]), "", "corrupt_map"),
+    "map_lane_without_boundary": (
+        _edit_map(lambda m: _first_lane(m).pop("left_lane_boundary")),
+        "left_lane_boundary",
+        "corrupt_map",
+    ),
+    "map_non_numeric_point": (
+        _edit_map(lambda m: _first_lane(m)["right_lane_boundary"][0].update(x="abc")),
+        "right_lane_boundary",
+        "corrupt_map",
+    ),
+    "map_without_drivable_areas": (
+        _edit_map(lambda m: m.pop("drivable_areas")),
+        "drivable_areas",
+        "corrupt_map",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", list(BAD_INPUTS), ids=list(BAD_INPUTS))
+def test_bad_input_names_file_and_field(case: str, tmp_path: Path) -> None:
+    breaker, field, reason = BAD_INPUTS[case]
+    scenario = _copy_scenario(tmp_path)
+    bad_path = breaker(scenario)
+    with pytest.raises(DataError) as info:
+        load_scenario(scenario)
+    err = info.value
+    assert err.path == bad_path, str(err)
+    assert str(bad_path) in str(err)
+    assert field in err.field, str(err)
+    assert err.reason == reason, str(err)
+
+
+def test_empty_folder(tmp_path: Path) -> None:
+    with pytest.raises(DataError, match="holds no scenario folders") as info:
+        discover_scenarios(tmp_path)
+    assert info.value.path == tmp_path
+    with pytest.raises(DataError, match="expected exactly one") as info:
+        load_scenario(tmp_path)
+    assert info.value.reason == "missing_scenario"
