@@ -119,3 +119,38 @@ class Grid:
 #: The paper's grids: input raster 224 px at 0.5 m (+-56 m), output heatmap 288 px (+-72 m).
 PAPER_INPUT_GRID = Grid(224, 0.5)
 PAPER_OUTPUT_GRID = Grid(288, 0.5)
+
+
+# --- helpers for drawing (functions added by the rasterizer; the convention above is unchanged) --
+
+#: Largest |pixel coordinate| handed to OpenCV: its fixed-point drawing code works in 32 bits
+#: with 16 fractional bits, so coordinates must stay well below 2**15 pixels.
+CV_MAX_ABS_PX = 16384.0
+
+
+def to_cv_fixed_point(grid: Grid, xy_m: np.ndarray, shift: int) -> np.ndarray:
+    """(..., 2) metres -> (..., 2) int32 OpenCV fixed-point (col, row) with ``shift`` bits.
+
+    OpenCV's drawing functions with ``shift=s`` read a vertex ``v`` as pixel coordinate
+    ``v / 2**s`` and put pixel centres at integer coordinates, as :class:`Grid` does, so a point
+    drawn at ``to_cv_fixed_point(grid, p, s)`` lands on ``grid.pixel_index(p)`` with no
+    half-pixel shift. Coordinates are clipped to +-``CV_MAX_ABS_PX`` pixels (kilometres away).
+    """
+    colrow = np.clip(grid.to_pixels(xy_m), -CV_MAX_ABS_PX, CV_MAX_ABS_PX)
+    return np.rint(colrow * float(1 << shift)).astype(np.int32)
+
+
+def pixels_to_mask_affine(grid: Grid, metres_to_mask: np.ndarray) -> np.ndarray:
+    """(2, 3) affine taking ``grid`` pixels (col, row, 1) to a mask's pixels (col, row).
+
+    Args:
+        grid: the destination grid.
+        metres_to_mask: (3, 3) map from target-frame metres (x, y, 1) to mask (col, row, 1),
+            e.g. ``LocalMap.drivable_transform``.
+
+    Returns:
+        The matrix for ``cv2.warpAffine(..., flags=WARP_INVERSE_MAP)`` (both use pixel centres
+        at integer coordinates).
+    """
+    m = np.asarray(metres_to_mask, dtype=np.float64) @ np.linalg.inv(grid.metres_to_pixels_affine())
+    return m[:2]
