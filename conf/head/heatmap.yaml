@@ -1,0 +1,8 @@
+# Image bottleneck + heatmap decoder (the paper's model). HomeModel calls this partial with
+# (in_channels, encoding_size).
+_target_: home_lab.models.heads.HeatmapHead
+_partial_: true
+decoder_channels: [256, 128, 64, 32]
+coord: true
+prior_prob: 0.01
+width_mult: ${oc.select:model.width_mult,1.0}

@@ -1,0 +1,1 @@
+"""HOME network parts: backbones, agent encoder, attention, heads, completion, baseline."""

@@ -1,0 +1,158 @@
+"""Output heads (the paper's Table II ablation): image heatmap, scalar bottleneck, regression.
+
+Every head is built as ``head(in_channels, encoding_size)`` by :class:`HomeModel` (Hydra
+configs mark heads ``_partial_: true`` and HomeModel supplies those two numbers) and maps the
+context encoding E_context (B, C, S, S) to a :class:`HeadOutput`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import torch
+from torch import nn
+
+from home_lab.models.decoder import HeatmapDecoder
+from home_lab.models.layers import scaled
+
+
+@dataclass
+class HeadOutput:
+    """What a head returns; fields a head does not produce are None.
+
+    Attributes:
+        heatmap_logits: (B, 1, H, W) pre-sigmoid heatmap (heatmap heads).
+        endpoints: (B, K, 2) endpoint modes, metres in the target frame (regression head).
+        mode_logits: (B, K) unnormalised log-probabilities of the modes (regression head).
+    """
+
+    heatmap_logits: torch.Tensor | None = None
+    endpoints: torch.Tensor | None = None
+    mode_logits: torch.Tensor | None = None
+
+    @property
+    def heatmap(self) -> torch.Tensor:
+        """(B, H, W) heatmap probabilities (sigmoid of the logits)."""
+        if self.heatmap_logits is None:
+            raise ValueError("this head produces no heatmap (regression head: use endpoints)")
+        return torch.sigmoid(self.heatmap_logits.float()).squeeze(1)
+
+    @property
+    def mode_probabilities(self) -> torch.Tensor:
+        """(B, K) softmax of the mode logits."""
+        if self.mode_logits is None:
+            raise ValueError("this head produces no modes (heatmap head: sample the heatmap)")
+        return torch.softmax(self.mode_logits.float(), dim=-1)
+
+
+class HeatmapHead(nn.Module):
+    """Image bottleneck: the decoder runs on the spatial context encoding itself.
+
+    Args:
+        in_channels: context channels C (raster encoding + trajectory encoding).
+        encoding_size: side S of the context encoding (unused: the decoder is convolutional).
+        decoder_channels: channels of each 2x upsampling stage.
+        coord: CoordConv in the decoder.
+        prior_prob: initial heatmap value.
+        width_mult: multiplies every channel count.
+    """
+
+    def __init__(
+        self,
+        in_channels: int,
+        encoding_size: int,
+        decoder_channels: Sequence[int] = (256, 128, 64, 32),
+        coord: bool = True,
+        prior_prob: float = 0.01,
+        width_mult: float = 1.0,
+    ) -> None:
+        super().__init__()
+        self.decoder = HeatmapDecoder(in_channels, decoder_channels, coord, prior_prob, width_mult)
+        self.output_size = self.decoder.output_size(encoding_size)
+
+    def forward(self, context: torch.Tensor) -> HeadOutput:
+        """(B, C, S, S) -> HeadOutput with heatmap_logits (B, 1, H_out, W_out)."""
+        return HeadOutput(heatmap_logits=self.decoder(context))
+
+
+class ScalarBottleneckHead(nn.Module):
+    """Scalar bottleneck: global-average-pool the context, map it back to an image, decode.
+
+    The pooled (B, C) vector goes through a linear layer to ``bottleneck_channels x S x S``,
+    is reshaped to (B, bottleneck_channels, S, S) and decoded by the same decoder as
+    :class:`HeatmapHead`: all spatial information must pass through the vector.
+
+    Args:
+        in_channels: context channels C.
+        encoding_size: side S of the image the vector is reshaped to.
+        bottleneck_channels: channels of that image (before ``width_mult``).
+        decoder_channels, coord, prior_prob: as HeatmapHead.
+        width_mult: multiplies every channel count.
+    """
+
+    def __init__(
+        self,
+        in_channels: int,
+        encoding_size: int,
+        bottleneck_channels: int = 32,
+        decoder_channels: Sequence[int] = (256, 128, 64, 32),
+        coord: bool = True,
+        prior_prob: float = 0.01,
+        width_mult: float = 1.0,
+    ) -> None:
+        super().__init__()
+        c_b = scaled(bottleneck_channels, width_mult)
+        self.shape = (c_b, encoding_size, encoding_size)
+        self.fc = nn.Linear(in_channels, c_b * encoding_size * encoding_size)
+        self.norm = nn.Sequential(nn.BatchNorm2d(c_b), nn.ReLU(inplace=True))
+        self.decoder = HeatmapDecoder(c_b, decoder_channels, coord, prior_prob, width_mult)
+        self.output_size = self.decoder.output_size(encoding_size)
+
+    def forward(self, context: torch.Tensor) -> HeadOutput:
+        """(B, C, S, S) -> HeadOutput with heatmap_logits (B, 1, H_out, W_out)."""
+        pooled = context.mean(dim=(2, 3))  # (B, C)
+        image = self.norm(self.fc(pooled).view(-1, *self.shape))  # (B, c_b, S, S)
+        return HeadOutput(heatmap_logits=self.decoder(image))
+
+
+class RegressionHead(nn.Module):
+    """Regression: global-average-pool, an MLP, K endpoint modes and K mode logits.
+
+    Args:
+        in_channels: context channels C.
+        encoding_size: side S of the encoding (unused: the context is pooled).
+        num_modes: K endpoint modalities (6 in the paper's Table II).
+        hidden_dims: hidden layer sizes of the MLP (before ``width_mult``).
+        position_scale_m: the MLP predicts endpoints in units of this many metres.
+        width_mult: multiplies every hidden size.
+    """
+
+    def __init__(
+        self,
+        in_channels: int,
+        encoding_size: int,
+        num_modes: int = 6,
+        hidden_dims: Sequence[int] = (512, 256),
+        position_scale_m: float = 10.0,
+        width_mult: float = 1.0,
+    ) -> None:
+        super().__init__()
+        if num_modes < 1:
+            raise ValueError(f"num_modes must be >= 1, got {num_modes}")
+        layers: list[nn.Module] = []
+        c = in_channels
+        for h in hidden_dims:
+            layers += [nn.Linear(c, scaled(h, width_mult)), nn.ReLU(inplace=True)]
+            c = scaled(h, width_mult)
+        self.mlp = nn.Sequential(*layers)
+        self.endpoints = nn.Linear(c, num_modes * 2)
+        self.logits = nn.Linear(c, num_modes)
+        self.num_modes = num_modes
+        self.position_scale_m = position_scale_m
+
+    def forward(self, context: torch.Tensor) -> HeadOutput:
+        """(B, C, S, S) -> HeadOutput with endpoints (B, K, 2) metres and mode_logits (B, K)."""
+        h = self.mlp(context.mean(dim=(2, 3)))
+        endpoints = self.endpoints(h).view(-1, self.num_modes, 2) * self.position_scale_m
+        return HeadOutput(endpoints=endpoints, mode_logits=self.logits(h))

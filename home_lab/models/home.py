@@ -1,0 +1,145 @@
+"""HomeModel: raster CNN + agent encoder + target attention + an output head.
+
+    raster (B, C, H, W) uint8 --/255--> backbone --------------------> E_raster (B, C_r, S, S)
+    history (B, A, T_h, 4) --> AgentEncoder --> TargetAttention --> E_trajectory (B, D)
+    E_context = concat(E_raster, E_trajectory tiled over S x S)          (B, C_r + D, S, S)
+    range extension (R stride-1 transpose convs)                  -> (B, C_x, S + 2R, S + 2R)
+    head(...) -> HeadOutput (heatmap logits (B, 1, H_out, W_out), or K endpoint modes)
+
+With the paper's sizes: (B, 45, 224, 224) -> E_raster (B, 512, 14, 14), D = 128, range
+extension to (B, 512, 18, 18), heatmap (B, 1, 288, 288) at the input's 0.5 m/px (+-72 m).
+The output grid is centred on the target like the input grid (:meth:`HomeModel.output_grid`).
+The range extension belongs to the encoder here, so every head (regression included, which
+pools it) sees the same encoding.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import torch
+from torch import nn
+
+from home_lab.models.backbone import RasterBackbone
+from home_lab.models.decoder import RangeExtension
+from home_lab.models.heads import HeadOutput
+from home_lab.models.history import AgentEncoder
+from home_lab.models.interaction import TargetAttention
+from home_lab.models.layers import scaled
+from home_lab.raster.geometry import Grid
+
+HeadFactory = Callable[[int, int], nn.Module]
+
+
+class HomeModel(nn.Module):
+    """The HOME network.
+
+    Args:
+        backbone: raster encoder (e.g. :class:`~home_lab.models.backbone.PaperCNN`).
+        head: a factory ``head(in_channels, encoding_size) -> head module`` (a Hydra partial of
+            a class of :mod:`home_lab.models.heads`).
+        input_size: side of the input raster in pixels (224 in the paper).
+        range_layers: stride-1 transpose convs of the range extension (2 in the paper, 0 off).
+        range_channels: their output channels (before width_mult).
+        use_history: encode the agents' scalar histories (off: the context is E_raster alone).
+        use_attention: attend from the target to its neighbours (off: E_trajectory is the
+            target's own feature).
+        history_conv_channels: channels of the agent encoders' 1D convs (before width_mult).
+        history_dim: agent feature size D (before width_mult).
+        gru_layers: GRU layers of the agent encoders.
+        attention_dim: query/key/value size (before width_mult).
+        attention_heads: attention heads.
+        coord: CoordConv1d in the agent encoders.
+        width_mult: multiplies the agent-encoder and attention sizes.
+    """
+
+    def __init__(
+        self,
+        backbone: RasterBackbone,
+        head: HeadFactory,
+        input_size: int = 224,
+        range_layers: int = 2,
+        range_channels: int = 512,
+        use_history: bool = True,
+        use_attention: bool = True,
+        history_conv_channels: int = 64,
+        history_dim: int = 128,
+        gru_layers: int = 1,
+        attention_dim: int = 128,
+        attention_heads: int = 1,
+        coord: bool = True,
+        width_mult: float = 1.0,
+    ) -> None:
+        super().__init__()
+        self.backbone = backbone
+        self.input_size = input_size
+        self.encoding_size = backbone.encoding_size(input_size)
+        d = scaled(history_dim, width_mult)
+        self.agents: AgentEncoder | None = None
+        self.attention: TargetAttention | None = None
+        if use_history:
+            conv_c = scaled(history_conv_channels, width_mult)
+            self.agents = AgentEncoder(conv_c, d, gru_layers, coord)
+            if use_attention:
+                att = scaled(attention_dim, width_mult)
+                self.attention = TargetAttention(d, att, attention_heads)
+        context_channels = backbone.out_channels + (d if use_history else 0)
+        self.range_extension = RangeExtension(
+            context_channels, scaled(range_channels, width_mult), range_layers
+        )
+        self.head = head(self.range_extension.out_channels, self.encoding_size + 2 * range_layers)
+
+    @property
+    def output_size(self) -> int | None:
+        """Side of the output heatmap in pixels (None for a regression head)."""
+        size = getattr(self.head, "output_size", None)
+        return int(size) if size is not None else None
+
+    def output_grid(self, input_resolution_m: float) -> Grid:
+        """The heatmap's grid: same resolution as the input, centred on the target."""
+        size = self.output_size
+        if size is None:
+            raise ValueError("this model's head outputs no heatmap, so it has no output grid")
+        return Grid(size, input_resolution_m)
+
+    def context(
+        self, raster: torch.Tensor, history: torch.Tensor, agent_mask: torch.Tensor
+    ) -> torch.Tensor:
+        """Range-extended context (B, C_x, S + 2R, S + 2R); arguments as :meth:`forward`."""
+        return self.range_extension(self.encode(raster, history, agent_mask))
+
+    def encode(
+        self, raster: torch.Tensor, history: torch.Tensor, agent_mask: torch.Tensor
+    ) -> torch.Tensor:
+        """Context encoding E_context (B, C_r + D, S, S); arguments as :meth:`forward`."""
+        B, C, H, W = raster.shape
+        if self.input_size not in (H, W) or H != W:
+            raise ValueError(
+                f"raster is {H} x {W} px but the model was built for input_size="
+                f"{self.input_size} (set model.input_size to the raster config's size)"
+            )
+        x = raster.float().div_(255.0) if raster.dtype == torch.uint8 else raster
+        e_raster = self.backbone(x)
+        if self.agents is None:
+            return e_raster
+        target, neighbours = self.agents(history, agent_mask)
+        if self.attention is not None:
+            target = self.attention(target, neighbours, agent_mask[:, 1:])
+        S = e_raster.shape[-1]
+        tiled = target.to(e_raster.dtype)[:, :, None, None].expand(-1, -1, S, S)
+        return torch.cat([e_raster, tiled], dim=1)
+
+    def forward(
+        self, raster: torch.Tensor, history: torch.Tensor, agent_mask: torch.Tensor
+    ) -> HeadOutput:
+        """Run the network.
+
+        Args:
+            raster: (B, C, H, W) uint8 (divided by 255 here) or float in [0, 1].
+            history: (B, A, T_h, 4) x, y (m), padding flag, time (s); agent 0 is the target.
+            agent_mask: (B, A) bool, True for real agents; padded agents are ignored.
+
+        Returns:
+            The head's output (heatmap logits (B, 1, H_out, W_out), or endpoints and logits).
+        """
+        return self.head(self.context(raster, history, agent_mask))
