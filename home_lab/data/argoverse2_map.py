@@ -285,6 +285,9 @@ class Argoverse2Map:
     ) -> tuple[np.ndarray, np.ndarray]:
         """Rasterise the drivable areas around a pose.
 
+        A pixel is drivable when its centre lies inside a polygon; ``cv2.fillPoly`` also fills
+        the pixels the outline crosses, so areas grow by at most one pixel at their edges.
+
         Args:
             origin: (2,) city metres.
             rot: (2, 2) local -> city rotation.

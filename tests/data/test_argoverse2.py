@@ -172,13 +172,19 @@ def test_drivable_area_matches_polygons(sample: AgentSample, raw_map: dict) -> N
     np.testing.assert_allclose(lm.drivable_transform @ [0.0, 1.0, 1.0], [160.0, 158.0, 1.0])
     centres = _pixel_centres_city(lm, sample.origin, sample.heading)
     inside = np.zeros(len(centres), bool)
+    polygons = []
     for area in raw_map["drivable_areas"].values():
         poly = np.array([(p["x"], p["y"]) for p in area["area_boundary"]])
+        polygons.append(np.vstack([poly, poly[:1]]))  # closed ring
         inside |= MplPath(poly).contains_points(centres)
-    inside = inside.reshape(lm.drivable.shape)
+    mask = lm.drivable.ravel()
     assert inside.sum() > 1000
-    agree = (inside == lm.drivable).mean()
-    assert agree > 0.995, agree
+    # every pixel whose centre lies inside a polygon is drivable ...
+    assert mask[inside].all()
+    # ... and cv2's inclusive fill adds only pixels the outline crosses (within one pixel)
+    extra = np.flatnonzero(mask & ~inside)
+    edge_m = np.min([_point_segment_distance(centres[extra], ring) for ring in polygons], axis=0)
+    assert edge_m.max() < 0.5 and len(extra) < 0.1 * inside.sum()
 
 
 def test_lane_selection_equals_brute_force(scene: Scene) -> None:
@@ -389,3 +395,46 @@ def test_empty_folder(tmp_path: Path) -> None:
     with pytest.raises(DataError, match="expected exactly one") as info:
         load_scenario(tmp_path)
     assert info.value.reason == "missing_scenario"
+
+
+# --- the official av2 package as a reference (optional extra: skipped without it) ----------
+
+
+def test_agrees_with_av2_package(scene: Scene) -> None:
+    pytest.importorskip("av2")
+    from av2.datasets.motion_forecasting.scenario_serialization import (
+        load_argoverse_scenario_parquet,
+    )
+    from av2.map.map_api import ArgoverseStaticMap
+
+    ref = load_argoverse_scenario_parquet(PARQUET)
+    assert ref.focal_track_id == scene.track_ids[scene.target_index]
+    assert ref.city_name == scene.city
+    np.testing.assert_allclose(scene.timestamps, np.asarray(ref.timestamps_ns) * 1e-9)
+    for track in ref.tracks:
+        i = scene.track_ids.index(track.track_id)
+        steps = np.array([s.timestep for s in track.object_states])
+        np.testing.assert_array_equal(scene.valid[i].nonzero()[0], np.sort(steps))
+        np.testing.assert_allclose(
+            scene.positions[i, steps], [s.position for s in track.object_states]
+        )
+        np.testing.assert_allclose(
+            scene.headings[i, steps], [s.heading for s in track.object_states]
+        )
+
+    ref_map = ArgoverseStaticMap.from_json(MAP_JSON)
+    ours = scene.map
+    assert isinstance(ours, Argoverse2Map)
+    assert sorted(ours.lane_ids.tolist()) == sorted(ref_map.vector_lane_segments)
+    for lane, lane_id in zip(ours.lanes, ours.lane_ids, strict=True):
+        center = ref_map.get_lane_segment_centerline(int(lane_id))[:, :2]
+        assert _point_segment_distance(lane.centerline, center).max() < 0.25
+        np.testing.assert_allclose(lane.centerline[[0, -1]], center[[0, -1]], atol=0.05)
+        assert lane.is_intersection == ref_map.lane_is_in_intersection(int(lane_id))
+    origin = scene.positions[scene.target_index, scene.num_history - 1]
+    for radius in (5.0, 20.0, 50.0):
+        # av2 searches a square (L-inf norm); the one of half-side r / sqrt(2) is in our disk
+        square = ref_map.get_nearby_lane_segments(origin, radius / np.sqrt(2.0))
+        nearby = {ls.id for ls in square}
+        assert nearby
+        assert nearby <= set(ours.lane_ids[ours.lanes_near(origin, radius)].tolist())
