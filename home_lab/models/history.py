@@ -14,7 +14,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from home_lab.models.layers import CoordConv1d
+from home_lab.models.layers import CoordConv1d, zero_touch
 
 HISTORY_FEATURES = 4  # x, y, padding flag, time
 
@@ -104,4 +104,6 @@ class AgentEncoder(nn.Module):
         if idx.numel() > 0:
             enc = self.neighbour(flat.index_select(0, idx))
             feats = feats.index_copy(0, idx, enc.to(feats.dtype))
+        else:  # no neighbour in the whole batch: zero gradients for the shared encoder
+            feats = feats + zero_touch(self.neighbour).to(feats)
         return target, feats.view(B, A - 1, self.hidden_dim)

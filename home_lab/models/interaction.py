@@ -7,6 +7,8 @@ import math
 import torch
 from torch import nn
 
+from home_lab.models.layers import zero_touch
+
 
 class TargetAttention(nn.Module):
     """Scaled dot-product attention from the target (query) to its neighbours (keys, values).
@@ -64,7 +66,7 @@ class TargetAttention(nn.Module):
         """
         B, N, _ = neighbours.shape
         if N == 0:
-            return self.norm(target)
+            return self.norm(target + zero_touch(self).to(target))
         w = self.attention_weights(target, neighbours, mask)  # (B, h, N)
         v = self.value(neighbours).view(B, N, self.num_heads, -1).transpose(1, 2)  # (B, h, N, d)
         context = (w.unsqueeze(2) @ v).squeeze(2).reshape(B, -1)  # (B, attention_dim)

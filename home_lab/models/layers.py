@@ -12,6 +12,20 @@ import torch
 from torch import nn
 
 
+def zero_touch(module: nn.Module) -> torch.Tensor:
+    """A zero scalar that depends on every parameter of ``module``.
+
+    Adding it to an output keeps a module that a batch happens not to use (e.g. the neighbour
+    encoder when no sample has a neighbour) in the autograd graph with zero gradients, so DDP
+    does not wait forever for its gradients.
+    """
+    params = list(module.parameters())
+    total = params[0].reshape(-1)[:1].sum() * 0.0
+    for p in params[1:]:
+        total = total + p.reshape(-1)[:1].sum() * 0.0
+    return total
+
+
 def scaled(channels: int, width_mult: float) -> int:
     """``channels`` scaled by ``width_mult``, rounded, at least 1."""
     if width_mult <= 0:

@@ -55,6 +55,11 @@ def test_no_neighbours_in_the_whole_batch() -> None:
     out = att(target, nb, mask[:, 1:])
     torch.testing.assert_close(out, att.norm(target))
     out.sum().backward()
+    # unused modules still get (zero) gradients: DDP needs every parameter in the graph
+    for p in [*enc.neighbour.parameters(), *att.query.parameters()]:
+        assert p.grad is not None and bool((p.grad == 0).all())
+    empty = att(target.detach(), torch.zeros(2, 0, 6), torch.zeros(2, 0, dtype=torch.bool))
+    torch.testing.assert_close(empty, att.norm(target.detach()))
 
 
 def _numpy_attention(att: TargetAttention, tgt: np.ndarray, nb: np.ndarray, mask: np.ndarray):

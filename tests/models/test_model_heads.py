@@ -53,6 +53,16 @@ def test_parts_can_be_switched_off(tiny_model, tiny_inputs, use_history, use_att
     assert context.shape[1] == 16 + (8 if use_history else 0)
 
 
+def test_bf16_autocast_forward_backward(tiny_model, tiny_inputs) -> None:
+    model = tiny_model("resnet", "heatmap")
+    raster, history, mask = tiny_inputs()
+    with torch.autocast("cpu", dtype=torch.bfloat16):
+        logits = model(raster, history, mask).heatmap_logits
+    assert logits is not None and torch.isfinite(logits.float()).all()
+    logits.float().mean().backward()
+    assert all(torch.isfinite(p.grad).all() for p in model.parameters() if p.grad is not None)
+
+
 def test_without_range_extension_output_matches_input(tiny_model, tiny_inputs) -> None:
     model = tiny_model(range_layers=0)
     raster, history, mask = tiny_inputs()

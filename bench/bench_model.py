@@ -1,0 +1,159 @@
+"""HomeModel train-step time per sample and peak memory (paper or CPU preset; fp32 / bf16).
+
+One train step = forward, the paper's focal loss, backward and an Adam step on a batch of
+random rasters and histories. Each case runs in its own process so that its peak resident
+memory (``ru_maxrss``, CPU) or peak CUDA allocation can be read alone. The baseline, measured
+in the same run, is a single 3x3 conv (45 -> 64 channels) with the same input and batch.
+
+    python -m bench.bench_model [--preset paper|cpu] [--batch 2] [--steps 2] [--device cpu]
+    python -m bench.bench_model --device cuda --batch 32 --steps 20 --channels-last
+"""
+
+from __future__ import annotations
+
+import argparse
+import multiprocessing as mp
+import resource
+import time
+from dataclasses import dataclass
+from functools import partial
+
+import torch
+from torch import nn
+
+from home_lab.losses import focal_loss, gaussian_target
+from home_lab.models.backbone import PaperCNN
+from home_lab.models.heads import HeatmapHead
+from home_lab.models.home import HomeModel
+from home_lab.raster.geometry import Grid
+
+PRESETS = {  # name: (input px, resolution m, width_mult, range layers)
+    "paper": (224, 0.5, 1.0, 2),
+    "cpu": (112, 1.0, 0.25, 1),
+}
+
+
+@dataclass
+class Case:
+    name: str
+    model: str  # "home" or "conv"
+    preset: str
+    bf16: bool
+    batch: int
+    steps: int
+    device: str
+    channels_last: bool
+
+
+def _build(case: Case) -> tuple[nn.Module, int, float]:
+    size, res, width, range_layers = PRESETS[case.preset]
+    if case.model == "conv":
+        return nn.Conv2d(45, 64, 3, padding=1), size, res
+    model = HomeModel(
+        PaperCNN(width_mult=width),
+        partial(HeatmapHead, width_mult=width),
+        input_size=size,
+        range_layers=range_layers,
+        width_mult=width,
+    )
+    return model, size, res
+
+
+def _run(case: Case) -> dict[str, float]:
+    torch.manual_seed(0)
+    dev = torch.device(case.device)
+    model, size, res = _build(case)
+    model = model.to(dev).train()
+    fmt = torch.channels_last if case.channels_last else torch.contiguous_format
+    model = model.to(memory_format=fmt)  # type: ignore[call-overload]
+    opt = torch.optim.Adam(model.parameters(), lr=1e-3)
+    B = case.batch
+    raster = torch.randint(0, 256, (B, 45, size, size), dtype=torch.uint8, device=dev)
+    raster = raster.contiguous(memory_format=fmt)
+    history = torch.randn(B, 16, 20, 4, device=dev)
+    mask = torch.rand(B, 16, device=dev) < 0.6
+    mask[:, 0] = True
+    out_size = getattr(model, "output_size", None) or size
+    target = gaussian_target(torch.randn(B, 2, device=dev) * 10, Grid(out_size, res))
+
+    def step() -> None:
+        with torch.autocast(dev.type, dtype=torch.bfloat16, enabled=case.bf16):
+            if isinstance(model, HomeModel):
+                logits = model(raster, history, mask).heatmap_logits
+                assert logits is not None
+            else:
+                logits = model(raster.float() / 255).mean(1, keepdim=True)
+        loss = focal_loss(logits, target)
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+
+    step()  # warm-up
+    if dev.type == "cuda":
+        torch.cuda.synchronize()
+        torch.cuda.reset_peak_memory_stats()
+    rss_before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    t0 = time.perf_counter()
+    for _ in range(case.steps):
+        step()
+    if dev.type == "cuda":
+        torch.cuda.synchronize()
+    seconds = (time.perf_counter() - t0) / (case.steps * B)
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    if dev.type == "cuda":
+        peak = torch.cuda.max_memory_allocated() / 2**20
+    params = sum(p.numel() for p in model.parameters()) / 1e6
+    return {"ms": 1e3 * seconds, "peak": peak, "before": rss_before, "params": params}
+
+
+def _child(case: Case, queue: mp.Queue) -> None:
+    queue.put(_run(case))
+
+
+def run_isolated(case: Case) -> dict[str, float]:
+    """Run one case in a fresh process; returns its timings and memory."""
+    ctx = mp.get_context("spawn")
+    queue: mp.Queue = ctx.Queue()
+    proc = ctx.Process(target=_child, args=(case, queue))
+    proc.start()
+    result = queue.get()
+    proc.join()
+    return result
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--preset", choices=sorted(PRESETS), default="paper")
+    ap.add_argument("--batch", type=int, default=2)
+    ap.add_argument("--steps", type=int, default=2)
+    ap.add_argument("--device", default="cpu")
+    ap.add_argument("--channels-last", action="store_true")
+    ap.add_argument("--no-bf16", action="store_true", help="skip the bf16 autocast case")
+    args = ap.parse_args()
+
+    def case(name: str, model: str, bf16: bool) -> Case:
+        return Case(
+            name, model, args.preset, bf16, args.batch, args.steps, args.device, args.channels_last
+        )
+
+    cases = [case("baseline: one 3x3 conv 45->64", "conv", False)]
+    cases.append(case(f"HomeModel {args.preset} fp32", "home", False))
+    if not args.no_bf16:
+        cases.append(case(f"HomeModel {args.preset} bf16", "home", True))
+    mem = "peak CUDA MiB" if args.device.startswith("cuda") else "peak RSS MiB"
+    print(
+        f"device={args.device} threads={torch.get_num_threads()} batch={args.batch} "
+        f"steps={args.steps} channels_last={args.channels_last}"
+    )
+    print(f"{'case':34s} {'params M':>9s} {'ms/sample':>10s} {'samples/s':>10s} {mem:>14s}")
+    for case in cases:
+        r = run_isolated(case)
+        print(
+            f"{case.name:34s} {r['params']:9.2f} {r['ms']:10.1f} {1e3 / r['ms']:10.2f} "
+            f"{r['peak']:14.0f}",
+            flush=True,
+        )
+
+
+if __name__ == "__main__":
+    main()
