@@ -131,15 +131,15 @@ def main() -> None:
     ap.add_argument("--no-bf16", action="store_true", help="skip the bf16 autocast case")
     args = ap.parse_args()
 
-    def case(name: str, model: str, bf16: bool) -> Case:
+    def make(name: str, model: str, bf16: bool) -> Case:
         return Case(
             name, model, args.preset, bf16, args.batch, args.steps, args.device, args.channels_last
         )
 
-    cases = [case("baseline: one 3x3 conv 45->64", "conv", False)]
-    cases.append(case(f"HomeModel {args.preset} fp32", "home", False))
+    cases = [make("baseline: one 3x3 conv 45->64", "conv", False)]
+    cases.append(make(f"HomeModel {args.preset} fp32", "home", False))
     if not args.no_bf16:
-        cases.append(case(f"HomeModel {args.preset} bf16", "home", True))
+        cases.append(make(f"HomeModel {args.preset} bf16", "home", True))
     mem = "peak CUDA MiB" if args.device.startswith("cuda") else "peak RSS MiB"
     print(
         f"device={args.device} threads={torch.get_num_threads()} batch={args.batch} "
