@@ -17,6 +17,7 @@ from typing import Final
 import numpy as np
 import pandas as pd
 import pyarrow as pa
+import pyarrow.parquet as pq
 
 from home_lab.data.argoverse2_map import LANE_TYPES, Argoverse2Map
 from home_lab.data.errors import DataError
@@ -115,14 +116,15 @@ def scenario_files(scenario_dir: Path) -> tuple[Path, Path]:
 def read_tracks_table(path: Path) -> pd.DataFrame:
     """Read and validate a scenario parquet (columns, numbers, no NaN, constant columns)."""
     try:
-        df = pd.read_parquet(path, columns=None)
+        table = pq.read_table(path)
     except (OSError, ValueError, pa.ArrowException) as exc:
         raise DataError(path, "", f"cannot read parquet: {exc}", "unreadable") from exc
-    missing = [c for c in COLUMNS if c not in df.columns]
+    missing = [c for c in COLUMNS if c not in table.column_names]
     if missing:
         raise DataError(
             path, ",".join(missing), f"missing columns; expected {COLUMNS}", "missing_column"
         )
+    df = table.select(list(COLUMNS)).to_pandas()
     if df.empty:
         raise DataError(path, "", "the table has no rows", "empty")
     for col in (*_FLOAT_COLUMNS, "timestep", "num_timestamps"):
@@ -231,7 +233,8 @@ def _track_arrays(
     positions = np.zeros((n * n_steps, 2), np.float64)
     headings = np.zeros(n * n_steps, np.float64)
     valid = np.zeros(n * n_steps, bool)
-    positions[slot] = df[["position_x", "position_y"]].to_numpy(np.float64)
+    positions[slot, 0] = df["position_x"].to_numpy(np.float64)
+    positions[slot, 1] = df["position_y"].to_numpy(np.float64)
     headings[slot] = df["heading"].to_numpy(np.float64)
     valid[slot] = True
     return (

@@ -11,20 +11,22 @@ The JSON (one per motion-forecasting scenario, city frame, metres) holds:
 
 The map has no turn directions and no traffic-control flags: the cut reports
 ``TurnDirection.NONE`` and ``False``. Centerlines are the average of the two boundaries after
-resampling both to a common number of points, evenly spaced in arc length.
+resampling both to a common number of points, evenly spaced in arc length
+(:mod:`home_lab.data.argoverse2_lanes`).
 """
 
 from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Final
 
 import cv2
 import numpy as np
 
+from home_lab.data.argoverse2_lanes import midpoint_centerlines, polyline_bboxes
 from home_lab.data.errors import DataError
 from home_lab.data.lanes import LaneIndex
 from home_lab.raster.geometry import Grid
@@ -34,51 +36,6 @@ from home_lab.types import LocalMap, Polylines, TurnDirection
 LANE_TYPES: Final = ("VEHICLE", "BIKE", "BUS")
 #: Fixed-point bits of the sub-pixel vertex coordinates handed to ``cv2.fillPoly``.
 _FILL_SHIFT: Final = 4
-
-
-def resample_polyline(points: np.ndarray, num_points: int) -> np.ndarray:
-    """Resample a polyline to ``num_points`` vertices evenly spaced in arc length.
-
-    Args:
-        points: (N, 2) vertices, N >= 1, metres.
-        num_points: output vertex count, >= 2.
-
-    Returns:
-        (num_points, 2) float64; the first and last vertices are kept exactly. A polyline of
-        zero length yields ``num_points`` copies of its first vertex.
-    """
-    pts = np.asarray(points, np.float64)
-    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
-    keep = np.r_[True, seg > 0.0]  # drop repeated vertices so arc length strictly grows
-    pts, arc = pts[keep], np.r_[0.0, np.cumsum(seg[seg > 0.0])]
-    if len(pts) < 2:
-        return np.repeat(pts[:1], num_points, axis=0)
-    s = np.linspace(0.0, arc[-1], num_points)
-    return np.stack([np.interp(s, arc, pts[:, 0]), np.interp(s, arc, pts[:, 1])], axis=1)
-
-
-def polyline_length(points: np.ndarray) -> float:
-    """Length in metres of an (N, 2) polyline."""
-    return float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
-
-
-def midpoint_centerline(left: np.ndarray, right: np.ndarray, spacing_m: float) -> np.ndarray:
-    """Centerline of a lane from its two boundaries.
-
-    Both boundaries are resampled to ``n = max(2, ceil(mean length / spacing_m) + 1)`` points
-    evenly spaced in arc length, then averaged point by point.
-
-    Args:
-        left: (N_l, 2) left boundary, metres, in the direction of travel.
-        right: (N_r, 2) right boundary, metres, in the direction of travel.
-        spacing_m: target distance between consecutive centerline vertices.
-
-    Returns:
-        (n, 2) float64 centerline, first vertex at the lane start.
-    """
-    length = 0.5 * (polyline_length(left) + polyline_length(right))
-    n = max(2, math.ceil(length / spacing_m) + 1)
-    return 0.5 * (resample_polyline(left, n) + resample_polyline(right, n))
 
 
 def _xy(value: Any, path: Path, field: str, min_points: int) -> np.ndarray:
@@ -125,10 +82,8 @@ class Av2LaneSegment:
     lane_type: str
 
 
-def parse_lane_segment(
-    raw: Any, path: Path, key: str, centerline_spacing_m: float
-) -> Av2LaneSegment:
-    """Validate one ``lane_segments`` entry and derive its centerline."""
+def parse_lane_segment(raw: Any, path: Path, key: str) -> Av2LaneSegment:
+    """Validate one ``lane_segments`` entry (its centerline is left empty, (0, 2))."""
     where = f"lane_segments.{key}"
     if not isinstance(raw, dict):
         raise DataError(path, where, "expected a JSON object", "corrupt_map")
@@ -144,14 +99,8 @@ def parse_lane_segment(
         lane_id = int(raw.get("id", key))
     except (TypeError, ValueError) as exc:
         raise DataError(path, f"{where}.id", f"expected an integer id: {exc}") from exc
-    return Av2LaneSegment(
-        lane_id=lane_id,
-        left=left,
-        right=right,
-        centerline=midpoint_centerline(left, right, centerline_spacing_m),
-        is_intersection=inter,
-        lane_type=str(lane_type),
-    )
+    empty = np.zeros((0, 2), np.float64)
+    return Av2LaneSegment(lane_id, left, right, empty, inter, str(lane_type))
 
 
 def read_map_json(path: Path) -> dict[str, Any]:
@@ -166,12 +115,6 @@ def read_map_json(path: Path) -> dict[str, Any]:
     if not isinstance(data, dict):
         raise DataError(path, "", "expected a JSON object at the top level", "corrupt_map")
     return data
-
-
-def _bboxes(shapes: list[list[np.ndarray]]) -> np.ndarray:
-    """(M, 4) float64 (x_min, y_min, x_max, y_max) of each group of (N, 2) arrays."""
-    boxes = [np.r_[np.concatenate(g).min(0), np.concatenate(g).max(0)] for g in shapes]
-    return np.array(boxes, np.float64).reshape(-1, 4)
 
 
 class Argoverse2Map:
@@ -204,8 +147,13 @@ class Argoverse2Map:
         self.drivable_resolution_m = drivable_resolution_m
         self.lane_ids = np.array([ln.lane_id for ln in self.lanes], np.int64)
         self._inter = np.array([ln.is_intersection for ln in self.lanes], bool)
-        self._lane_index = LaneIndex.build(_bboxes([[ln.left, ln.right] for ln in self.lanes]))
-        self._area_index = LaneIndex.build(_bboxes([[a] for a in self.drivable_areas]))
+        left = polyline_bboxes([ln.left for ln in self.lanes])
+        right = polyline_bboxes([ln.right for ln in self.lanes])
+        lane_boxes = np.c_[
+            np.minimum(left[:, :2], right[:, :2]), np.maximum(left[:, 2:], right[:, 2:])
+        ]
+        self._lane_index = LaneIndex.build(lane_boxes)
+        self._area_index = LaneIndex.build(polyline_bboxes(self.drivable_areas))
 
     @staticmethod
     def from_json(
@@ -236,7 +184,11 @@ class Argoverse2Map:
             raise DataError(path, "lane_segments", "map has no lane segments", "corrupt_map")
         if not raw_areas:
             raise DataError(path, "drivable_areas", "map has no drivable areas", "corrupt_map")
-        lanes = [parse_lane_segment(v, path, k, centerline_spacing_m) for k, v in raw_lanes.items()]
+        lanes = [parse_lane_segment(v, path, k) for k, v in raw_lanes.items()]
+        centers = midpoint_centerlines(
+            [ln.left for ln in lanes], [ln.right for ln in lanes], centerline_spacing_m
+        )
+        lanes = [replace(ln, centerline=c) for ln, c in zip(lanes, centers, strict=True)]
         areas = []
         for key, raw in raw_areas.items():
             boundary = raw.get("area_boundary") if isinstance(raw, dict) else None

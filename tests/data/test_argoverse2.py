@@ -13,7 +13,12 @@ import pytest
 from matplotlib.path import Path as MplPath
 
 from home_lab.data.argoverse2 import discover_scenarios, load_scenario
-from home_lab.data.argoverse2_map import Argoverse2Map, midpoint_centerline, resample_polyline
+from home_lab.data.argoverse2_lanes import (
+    midpoint_centerline,
+    midpoint_centerlines,
+    resample_polyline,
+)
+from home_lab.data.argoverse2_map import Argoverse2Map
 from home_lab.data.errors import DataError
 from home_lab.data.sample import build_sample
 from home_lab.types import AgentSample, AgentType, LocalMap, Scene
@@ -237,6 +242,20 @@ def test_midpoint_centerline_between_unequal_boundaries() -> None:
     right = np.stack([np.linspace(0, 10, 7), np.full(7, -2.0)], axis=1)
     center = midpoint_centerline(left, right, spacing_m=2.0)
     np.testing.assert_allclose(center, np.stack([np.linspace(0, 10, 6), np.zeros(6)], 1))
+
+
+def test_batched_centerlines_equal_one_by_one(scene: Scene) -> None:
+    # all real lanes plus degenerate ones: a zero-length boundary, repeated vertices
+    city_map = scene.map
+    assert isinstance(city_map, Argoverse2Map)
+    lefts = [ln.left for ln in city_map.lanes] + [np.array([[1.0, 1.0], [1.0, 1.0]])]
+    rights = [ln.right for ln in city_map.lanes] + [np.array([[0.0, 0.0], [0, 0], [4, 0]])]
+    batched = midpoint_centerlines(lefts, rights, spacing_m=1.5)
+    for left, right, got in zip(lefts, rights, batched, strict=True):
+        length = 0.5 * sum(np.linalg.norm(np.diff(b, axis=0), axis=1).sum() for b in (left, right))
+        n = max(2, int(np.ceil(length / 1.5)) + 1)
+        ref = 0.5 * (resample_polyline(left, n) + resample_polyline(right, n))
+        np.testing.assert_allclose(got, ref, atol=1e-9)
 
 
 # --- discovery ----------------------------------------------------------------------------
