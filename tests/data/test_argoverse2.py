@@ -224,6 +224,32 @@ def test_lane_types_filter() -> None:
     assert sorted(vehicle_only.lane_ids.tolist()) == want
 
 
+def _test_split_table(df: pd.DataFrame, truncate_grid: bool) -> pd.DataFrame:
+    """What the Argoverse 2 test split looks like: no rows past the observed 5 s."""
+    df = df[df.timestep < 50].copy()
+    if truncate_grid:
+        df["num_timestamps"] = 50
+        df["end_timestamp"] = df.start_timestamp + 49 * 1e8
+    return df
+
+
+@pytest.mark.parametrize("truncate_grid", [False, True], ids=["grid_110", "grid_50"])
+def test_test_split_keeps_what_exists(truncate_grid: bool, tmp_path: Path, scene: Scene) -> None:
+    scenario = _copy_scenario(tmp_path)
+    _edit_table(lambda d: _test_split_table(d, truncate_grid))(scenario)
+    observed = load_scenario(scenario)
+    assert observed.num_history == 50
+    assert observed.num_future == (0 if truncate_grid else 60)
+    rows = [scene.track_ids.index(t) for t in observed.track_ids]  # future-only tracks go
+    assert len(rows) == int(scene.valid[:, :50].any(axis=1).sum())
+    np.testing.assert_array_equal(observed.valid[:, :50], scene.valid[rows, :50])
+    np.testing.assert_array_equal(observed.positions[:, :50], scene.positions[rows, :50])
+    assert not observed.valid[:, 50:].any() and not observed.positions[:, 50:].any()
+    sample = build_sample(observed)
+    assert sample.future_valid is None or not sample.future_valid.any()
+    np.testing.assert_allclose(sample.history[0, -1], 0.0, atol=1e-4)
+
+
 # --- centerline geometry, analytic --------------------------------------------------------
 
 
