@@ -27,6 +27,7 @@ from matplotlib.path import Path as MplPath
 from home_lab.data.argoverse2 import load_scenario, scenario_files
 from home_lab.data.argoverse2_map import Argoverse2Map
 from home_lab.data.sample import build_sample
+from home_lab.types import Scene
 
 SCENARIO = (
     Path(__file__).resolve().parents[1]
@@ -102,42 +103,36 @@ def _read_only(parquet: Path, map_json: Path) -> None:
     json.loads(map_json.read_text())
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--reps", type=int, default=50)
-    parser.add_argument("--tiles", type=int, default=12)
-    parser.add_argument("--queries", type=int, default=200)
-    args = parser.parse_args()
+def scenario_rows(scene: Scene, reps: int) -> list[tuple[str, float]]:
+    """Reading one scenario, cutting its sample and its drivable mask (ms)."""
     parquet, map_json = scenario_files(SCENARIO)
-    scene = load_scenario(SCENARIO)
     city = scene.map
-    assert isinstance(city, Argoverse2Map)
+    assert isinstance(city, Argoverse2Map) and scene.headings is not None
     origin = scene.positions[scene.target_index, scene.num_history - 1]
-    heading = float(scene.headings[scene.target_index, scene.num_history - 1])  # type: ignore[index]
-
+    heading = float(scene.headings[scene.target_index, scene.num_history - 1])
     eye = np.eye(2)
-    rows = [
-        (
-            "baseline: read parquet + json only",
-            _ms(lambda: _read_only(parquet, map_json), args.reps),
-        ),
-        ("load_scenario (validate, grid, map)", _ms(lambda: load_scenario(SCENARIO), args.reps)),
-        ("build_sample (80 m cut, 32 agents)", _ms(lambda: build_sample(scene), args.reps)),
+    return [
+        ("baseline: read parquet + json only", _ms(lambda: _read_only(parquet, map_json), reps)),
+        ("load_scenario (validate, grid, map)", _ms(lambda: load_scenario(SCENARIO), reps)),
+        ("build_sample (80 m cut, 32 agents)", _ms(lambda: build_sample(scene), reps)),
         (
             "baseline: drivable mask, point-in-polygon",
             _ms(lambda: mask_by_point_in_polygon(city, origin, heading), 5),
         ),
         (
             "drivable mask, cv2.fillPoly (321 x 321)",
-            _ms(lambda: city.drivable_mask(origin, eye, RADIUS_M), args.reps),
+            _ms(lambda: city.drivable_mask(origin, eye, RADIUS_M), reps),
         ),
     ]
 
-    big = tiled_map(city, args.tiles)
+
+def selection_rows(city: Argoverse2Map, tiles: int, queries: int) -> list[tuple[str, float]]:
+    """Lane selection per query (ms) on the tiled city-sized map, index vs brute force."""
+    big = tiled_map(city, tiles)
     rng = np.random.default_rng(0)
-    span = args.tiles * TILE_M
-    centres = rng.uniform(0, span, (args.queries, 2)) + origin - TILE_M / 2
-    bboxes = big._lane_index.bboxes
+    lo = city.lane_bboxes[:, :2].min(axis=0)
+    centres = lo + rng.uniform(0, tiles * TILE_M, (queries, 2))
+    bboxes = big.lane_bboxes
     for c in centres[:5]:  # the index and the baselines agree
         got = big.lanes_near(c, RADIUS_M)
         assert np.array_equal(got, brute_force_bbox(bboxes, c, RADIUS_M))
@@ -149,26 +144,37 @@ def main() -> None:
             fn(c)
         return (time.perf_counter() - t0) / n * 1e3
 
-    n_naive = max(1, args.queries // 20)
     lanes = f"{len(big.lanes)} lanes"
-    rows += [
+    return [
         (
             f"baseline: vertex loop, {lanes}",
-            per_query(lambda c: brute_force_vertices(big, c, RADIUS_M), n_naive),
+            per_query(lambda c: brute_force_vertices(big, c, RADIUS_M), max(1, queries // 20)),
         ),
         (
             f"baseline: all bboxes, {lanes}",
-            per_query(lambda c: brute_force_bbox(bboxes, c, RADIUS_M), args.queries),
+            per_query(lambda c: brute_force_bbox(bboxes, c, RADIUS_M), queries),
         ),
         (
             f"lanes_near (grid index), {lanes}",
-            per_query(lambda c: big.lanes_near(c, RADIUS_M), args.queries),
+            per_query(lambda c: big.lanes_near(c, RADIUS_M), queries),
         ),
         (
             f"local_map cut (80 m), {lanes}",
-            per_query(lambda c: big.local_map(c, 0.3, RADIUS_M), max(1, args.queries // 4)),
+            per_query(lambda c: big.local_map(c, 0.3, RADIUS_M), max(1, queries // 4)),
         ),
     ]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--reps", type=int, default=50)
+    parser.add_argument("--tiles", type=int, default=12)
+    parser.add_argument("--queries", type=int, default=200)
+    args = parser.parse_args()
+    scene = load_scenario(SCENARIO)
+    city = scene.map
+    assert isinstance(city, Argoverse2Map)
+    rows = scenario_rows(scene, args.reps) + selection_rows(city, args.tiles, args.queries)
     print(f"real scenario {scene.seq_id}: {len(city.lanes)} lanes, {len(scene.track_ids)} tracks")
     print(f"{'what':<48} {'ms':>10}")
     for name, ms in rows:

@@ -195,6 +195,11 @@ class Argoverse2Map:
             areas.append(_xy(boundary, path, f"drivable_areas.{key}.area_boundary", 3))
         return Argoverse2Map(lanes, areas, drivable_resolution_m, lane_types)
 
+    @property
+    def lane_bboxes(self) -> np.ndarray:
+        """(L, 4) float64 per-lane (x_min, y_min, x_max, y_max) over both boundaries, m."""
+        return self._lane_index.bboxes
+
     def lanes_near(self, center: np.ndarray, radius_m: float) -> np.ndarray:
         """(L,) int64 indices into ``self.lanes`` whose bounding box is within ``radius_m``."""
         return self._lane_index.query(np.asarray(center, np.float64), radius_m)
