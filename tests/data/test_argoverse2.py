@@ -483,3 +483,32 @@ def test_agrees_with_av2_package(scene: Scene) -> None:
         nearby = {ls.id for ls in square}
         assert nearby
         assert nearby <= set(ours.lane_ids[ours.lanes_near(origin, radius)].tolist())
+
+
+# --- config -> source -> preprocessing cache ----------------------------------------------
+
+
+def test_config_source_and_cache_round_trip(tmp_path: Path, sample: AgentSample) -> None:
+    from hydra import compose, initialize_config_dir
+    from hydra.utils import instantiate
+
+    from home_lab.data.cache import ShardReader
+    from home_lab.data.preprocess import preprocess_split
+
+    root = tmp_path / "av2"
+    shutil.copytree(SCENARIO, root / "val" / SCENARIO_ID)
+    conf = Path(__file__).resolve().parents[2] / "conf"
+    with initialize_config_dir(config_dir=str(conf), version_base="1.3"):
+        cfg = compose("preprocess", overrides=["data=argoverse2", f"data.root={root}"])
+    source = instantiate(cfg.data.source)
+    assert source.discover("val") == [root / "val" / SCENARIO_ID]
+    summary = preprocess_split(
+        source, "val", tmp_path / "cache", instantiate(cfg.data.sample_options)
+    )
+    assert summary.written == 1 and not summary.skipped
+    cached = ShardReader(next(Path(summary.cache_dir).glob("shard_*.bin"))).get(0)
+    assert cached.seq_id == SCENARIO_ID and cached.future_valid is not None
+    assert cached.future_valid.all()
+    np.testing.assert_allclose(cached.history[0], sample.history[0], atol=1e-4)
+    assert cached.map.num_lanes == sample.map.num_lanes
+    np.testing.assert_array_equal(cached.map.drivable, sample.map.drivable)
