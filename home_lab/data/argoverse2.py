@@ -138,8 +138,10 @@ def read_tracks_table(path: Path) -> pd.DataFrame:
         if not pd.api.types.is_integer_dtype(df[col]):
             raise DataError(path, col, f"expected integers, got {df[col].dtype}", "non_numeric")
     for col in _CONSTANT_COLUMNS:
-        if df[col].nunique() != 1:
-            raise DataError(path, col, "expected one value for the whole scenario", "inconsistent")
+        distinct = df[col].nunique()
+        if distinct != 1:
+            msg = f"expected one value for the whole scenario, found {distinct}"
+            raise DataError(path, col, msg, "inconsistent")
     return df
 
 
@@ -153,11 +155,15 @@ def _time_grid(df: pd.DataFrame, path: Path, num_history: int) -> np.ndarray:
     steps = df["timestep"].to_numpy(np.int64)
     if steps.min() < 0 or steps.max() >= num:
         raise DataError(
-            path, "timestep", f"expected values in [0, {num}), got {steps.min()}..{steps.max()}"
+            path,
+            "timestep",
+            f"expected values in [0, {num}), got {steps.min()}..{steps.max()}",
+            "bad_timestep",
         )
     start, end = float(df["start_timestamp"].iloc[0]), float(df["end_timestamp"].iloc[0])
     if end < start:
-        raise DataError(path, "end_timestamp", "expected end_timestamp >= start_timestamp")
+        msg = "expected end_timestamp >= start_timestamp"
+        raise DataError(path, "end_timestamp", msg, "bad_timestep")
     return np.linspace(start, end, num) * 1e-9  # ns -> s
 
 

@@ -91,14 +91,17 @@ def parse_lane_segment(raw: Any, path: Path, key: str) -> Av2LaneSegment:
     right = _xy(raw.get("right_lane_boundary"), path, f"{where}.right_lane_boundary", 2)
     inter = raw.get("is_intersection")
     if not isinstance(inter, bool):
-        raise DataError(path, f"{where}.is_intersection", f"expected true/false, got {inter!r}")
+        msg = f"expected true/false, got {inter!r}"
+        raise DataError(path, f"{where}.is_intersection", msg, "corrupt_map")
     lane_type = raw.get("lane_type", "VEHICLE")
     if lane_type not in LANE_TYPES:
-        raise DataError(path, f"{where}.lane_type", f"expected one of {LANE_TYPES}")
+        msg = f"expected one of {LANE_TYPES}, got {lane_type!r}"
+        raise DataError(path, f"{where}.lane_type", msg, "corrupt_map")
     try:
         lane_id = int(raw.get("id", key))
     except (TypeError, ValueError) as exc:
-        raise DataError(path, f"{where}.id", f"expected an integer id: {exc}") from exc
+        msg = f"expected an integer id: {exc}"
+        raise DataError(path, f"{where}.id", msg, "corrupt_map") from exc
     empty = np.zeros((0, 2), np.float64)
     return Av2LaneSegment(lane_id, left, right, empty, inter, str(lane_type))
 

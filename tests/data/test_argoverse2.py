@@ -392,6 +392,16 @@ BAD_INPUTS = {
         "timestep",
         "duplicate_timestamp",
     ),
+    "timestep_out_of_range": (
+        _edit_table(lambda d: d.assign(timestep=d.timestep.replace(109, 110))),
+        "timestep",
+        "bad_timestep",
+    ),
+    "two_focal_tracks": (
+        _edit_table(lambda d: d.assign(focal_track_id=d.track_id)),
+        "focal_track_id",
+        "inconsistent",
+    ),
     "unknown_object_type": (
         _edit_table(lambda d: d.assign(object_type=d.object_type.replace("static", "tree"))),
         "object_type",
