@@ -192,6 +192,18 @@ def test_drivable_area_matches_polygons(sample: AgentSample, raw_map: dict) -> N
     assert edge_m.max() < 0.5 and len(extra) < 0.1 * inside.sum()
 
 
+def test_lanes_lie_on_the_drivable_mask(sample: AgentSample) -> None:
+    # lanes and drivable area come from different parts of the map file: through the mask's
+    # own transform, (nearly) every centerline vertex must land on a drivable pixel
+    lm = sample.map
+    pts = lm.centerlines.points.astype(np.float64)
+    colrow = (lm.drivable_transform @ np.c_[pts, np.ones(len(pts))].T)[:2].T
+    idx = np.floor(colrow + 0.5).astype(np.int64)
+    inside = np.all((idx >= 0) & (idx < lm.drivable.shape[0]), axis=1)
+    assert inside.sum() > 500
+    assert lm.drivable[idx[inside, 1], idx[inside, 0]].mean() > 0.98
+
+
 def test_lane_selection_equals_brute_force(scene: Scene) -> None:
     city_map = scene.map
     assert isinstance(city_map, Argoverse2Map)
