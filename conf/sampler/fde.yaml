@@ -1,0 +1,9 @@
+# The paper's FDE sampler (Algorithm 2) from the MR points; L = iterations (Table III: 6,
+# leaderboard: 4).
+_target_: home_lab.samplers.samplers.FDESampler
+k: 6
+resolution_m: 0.5
+iterations: 6
+radius_m: 1.8
+upsample: 2
+neighbourhood_m: 3.0

@@ -1,0 +1,304 @@
+"""The paper's MR (miss-rate) sampler: greedy disk-mass maximisation.
+
+Algorithm 1 of the paper: normalise the heatmap, upsample it bilinearly (by 2: 0.5 m -> 0.25 m
+per pixel), then K times: integrate it over the disk ``||c - x|| < R`` around every pixel
+(R = 1.8 m), pick the argmax ``c_k``, and set the heatmap to zero inside that disk.
+
+:func:`mr_sample` integrates once, then after each pick recomputes the integral only where it
+changed (pixels within 2R of the pick), batched; :func:`mr_sample_literal` re-convolves the
+whole map after every pick, exactly as written, and serves as the slow reference.
+
+Ties and degenerate maps (both functions behave identically):
+
+* several pixels with the same largest positive disk mass: the first in row-major order;
+* once no mass is left (an all-zero map from the start, a single hot pixel after its first
+  pick, K larger than the mass allows): the next pick is the free pixel nearest the grid
+  centre (the target's position), a pixel being free when it lies outside the disks of all
+  earlier picks. So K picks are always distinct, finite, and at least R apart when placed
+  by this rule.
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+import torch.nn.functional as F
+
+from home_lab.raster.geometry import Grid
+from home_lab.samplers.windows import (
+    centre_distance,
+    disk_half_heights,
+    disk_mask,
+    disk_sum_valid,
+    fallback_key,
+    gather_windows,
+    heatmap_grid,
+    normalised,
+    window_index,
+)
+
+
+def upsampled_mass(heatmap: torch.Tensor, upsample: int, dtype: torch.dtype) -> torch.Tensor:
+    """(B, H, W) heatmap -> (B, sH, sW) unit-mass map upsampled bilinearly (align_corners=False).
+
+    The upsampled map lives on ``Grid(H, resolution_m).upsampled(upsample)``.
+    """
+    if upsample < 1:
+        raise ValueError(f"mr_sample: upsample must be an integer >= 1, got {upsample}")
+    p = normalised(heatmap, dtype)
+    if upsample == 1:
+        return p
+    up = F.interpolate(p[:, None], scale_factor=upsample, mode="bilinear", align_corners=False)
+    return up[:, 0]
+
+
+def _fine_grid(grid: Grid, upsample: int) -> Grid:
+    return grid.upsampled(upsample) if upsample > 1 else grid
+
+
+#: Side (fine pixels) of the tiles whose mass bounds the disk integral (pruned path).
+TILE_PX: int = 16
+#: Number of tiles per map whose disk integrals are computed exactly (pruned path).
+ACTIVE_TILES: int = 48
+#: Maps processed together on CPU (keeps the working set in cache).
+CPU_CHUNK: int = 4
+
+
+def _greedy(
+    mass: torch.Tensor,
+    key: torch.Tensor,
+    dist: torch.Tensor,
+    heights: list[int],
+    k: int,
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """K greedy picks with incremental updates of the selection key.
+
+    Args:
+        mass: (B, Hf, Wf) float64 upsampled mass; its picked disks are zeroed in place.
+        key: (B, Hf + 4r, Wf + 4r) float64 selection key (:func:`fallback_key`), padded by
+            2r with -inf; updated in place.
+        dist: (Hf + 4r, Wf + 4r) float64 distance to the grid centre, padded with inf.
+        heights: disk half heights (r = len // 2).
+        k: number of picks.
+
+    Returns:
+        picks (B, K, 2) int64 (col, row) fine pixels, and (B, K) float64 key value of each
+        pick (its disk mass when positive).
+    """
+    b = mass.shape[0]
+    r = len(heights) // 2
+    wk = key.shape[-1]
+    disk = disk_mask(heights, mass.device)
+    disk_in_mass = F.pad(disk, (2 * r,) * 4)  # (6r + 1)^2 window, disk at its centre
+    disk_in_key = F.pad(disk, (r,) * 4)  # (4r + 1)^2 window
+    blocked = torch.zeros_like(key, dtype=torch.bool)
+    zero = torch.zeros((), dtype=mass.dtype, device=mass.device)
+    picks, values = [], []
+    for step in range(k):
+        flat = key.view(b, -1).argmax(dim=1)  # first (row-major) of equal maxima
+        best = key.view(b, -1).gather(1, flat[:, None])[:, 0]
+        rows, cols = flat // wk - 2 * r, flat % wk - 2 * r  # (B,) fine pixel of the pick
+        picks.append(torch.stack([cols, rows], dim=-1))
+        values.append(best)
+        if step == k - 1:
+            break
+        # zero the disk in the mass map (amin: clamped duplicates never undo a zero)
+        raw, idx, inside = gather_windows(
+            mass, (rows - 3 * r)[:, None], (cols - 3 * r)[:, None], 6 * r + 1
+        )
+        src = torch.where(disk_in_mass & inside, zero, raw)
+        mass.view(b, -1).scatter_reduce_(1, idx, src.view(b, -1), reduce="amin")
+        win = torch.where(inside & ~disk_in_mass, raw, zero)[:, 0]  # (B, 6r + 1, 6r + 1)
+        # new disk masses of the pixels within 2r of the pick
+        new_score = disk_sum_valid(win, heights)  # (B, 4r + 1, 4r + 1)
+        kidx = window_index(rows, cols, 4 * r + 1, wk).view(b, -1)
+        blk = blocked.view(b, -1).gather(1, kidx).view_as(new_score) | disk_in_key
+        blocked.view(b, -1).scatter_(1, kidx, blk.view(b, -1))
+        new_key = fallback_key(new_score, blk, dist.view(-1)[kidx].view_as(new_score))
+        key.view(b, -1).scatter_(1, kidx, new_key.view(b, -1))
+    return torch.stack(picks, dim=1), torch.stack(values, dim=1)
+
+
+def _full_key(mass: torch.Tensor, dist: torch.Tensor, heights: list[int]) -> torch.Tensor:
+    """(B, Hf + 4r, Wf + 4r) key from the disk integral of the whole map."""
+    r = len(heights) // 2
+    score = F.pad(disk_sum_valid(F.pad(mass, (r,) * 4), heights), (2 * r,) * 4)
+    return fallback_key(score, torch.zeros_like(score, dtype=torch.bool), dist.expand_as(score))
+
+
+def _tile_bounds(mass: torch.Tensor) -> torch.Tensor:
+    """(B, nr, nc) mass of the 3 x 3 tile neighbourhood of every TILE_PX tile."""
+    b, hf, wf = mass.shape
+    t = TILE_PX
+    nr, nc = hf // t, wf // t
+    tiles = F.pad(mass.view(b, nr, t, nc, t).sum(dim=(2, 4)), (1, 1, 1, 1))
+    bound = tiles[:, 0:nr, 0:nc].clone()
+    for i, j in [(i, j) for i in range(3) for j in range(3)][1:]:
+        bound += tiles[:, i : i + nr, j : j + nc]
+    return bound
+
+
+def _tile_scores(
+    mass: torch.Tensor, row0: torch.Tensor, col0: torch.Tensor, side: int, heights: list[int]
+) -> torch.Tensor:
+    """(B, M, side, side) exact disk masses of the squares with top-left (row0, col0) (B, M)."""
+    r = len(heights) // 2
+    b, m = row0.shape
+    raw, _, inside = gather_windows(mass, row0 - r, col0 - r, side + 2 * r)
+    win = torch.where(inside, raw, torch.zeros((), dtype=mass.dtype, device=mass.device))
+    return disk_sum_valid(win.view(b * m, side + 2 * r, side + 2 * r), heights).view(
+        b, m, side, side
+    )
+
+
+def _pruned_greedy(
+    mass: torch.Tensor, heights: list[int], k: int
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """K greedy picks searched only among the ACTIVE_TILES tiles of largest mass bound.
+
+    A tile's bound is the mass of its 3 x 3 tile neighbourhood, which holds every disk
+    centred in the tile (r <= TILE_PX). Zeroing only lowers disk masses, so a pick whose
+    value is unique among the candidates and exceeds the largest bound of the other tiles
+    is the global row-major argmax. After a pick, the 3 x 3 tiles around it (which hold
+    every pixel within 2r of it, 2r <= TILE_PX) are rescored.
+
+    Args:
+        mass: (B, Hf, Wf) float64 upsampled mass, Hf and Wf multiples of TILE_PX; its
+            picked disks are zeroed in place.
+        heights: disk half heights.
+        k: number of picks.
+
+    Returns:
+        picks (B, K, 2) int64 (col, row), and (B,) bool: whether they are proven exact.
+    """
+    b, hf, wf = mass.shape
+    r, t = len(heights) // 2, TILE_PX
+    nr, nc = hf // t, wf // t
+    n = min(ACTIVE_TILES, nr * nc)
+    top = torch.topk(_tile_bounds(mass).view(b, -1), min(n + 1, nr * nc), dim=1)
+    outside = top.values[:, n] if n < nr * nc else torch.zeros_like(top.values[:, 0])
+    tile_r, tile_c = top.indices[:, :n] // nc, top.indices[:, :n] % nc  # (B, N)
+    slot = torch.full((b, nr * nc), n, dtype=torch.int64, device=mass.device)  # n = dummy
+    slot.scatter_(1, top.indices[:, :n], torch.arange(n, device=mass.device).expand(b, -1))
+    key = torch.full((b, n + 1, t, t), -math.inf, dtype=mass.dtype, device=mass.device)
+    key[:, :n] = _tile_scores(mass, tile_r * t, tile_c * t, t, heights)
+    disk = disk_mask(heights, mass.device)
+    zero = torch.zeros((), dtype=mass.dtype, device=mass.device)
+    near = torch.arange(-1, 2, device=mass.device)
+    ok = torch.ones(b, dtype=torch.bool, device=mass.device)
+    picks = []
+    for step in range(k):
+        flat = key.view(b, -1).argmax(dim=1)
+        best = key.view(b, -1).gather(1, flat[:, None])  # (B, 1)
+        ok &= (best[:, 0] > outside * (1.0 + 1e-9)) & ((key.view(b, -1) == best).sum(1) == 1)
+        s, pix = flat // (t * t), flat % (t * t)
+        rows = tile_r.gather(1, s[:, None])[:, 0] * t + pix // t
+        cols = tile_c.gather(1, s[:, None])[:, 0] * t + pix % t
+        picks.append(torch.stack([cols, rows], dim=-1))
+        if step == k - 1:
+            break
+        raw, idx, inside = gather_windows(mass, (rows - r)[:, None], (cols - r)[:, None], 2 * r + 1)
+        src = torch.where(disk & inside, zero, raw)
+        mass.view(b, -1).scatter_reduce_(1, idx, src.view(b, -1), reduce="amin")
+        pr, pc = rows // t, cols // t
+        score = _tile_scores(mass, ((pr - 1) * t)[:, None], ((pc - 1) * t)[:, None], 3 * t, heights)
+        score = score.view(b, 3, t, 3, t).permute(0, 1, 3, 2, 4).reshape(b, 9, t * t)
+        nbr_r = (pr[:, None] + near[None, :])[:, :, None].expand(-1, 3, 3).reshape(b, 9)
+        nbr_c = (pc[:, None] + near[None, :])[:, None, :].expand(-1, 3, 3).reshape(b, 9)
+        valid = (nbr_r >= 0) & (nbr_r < nr) & (nbr_c >= 0) & (nbr_c < nc)
+        tid = nbr_r.clamp(0, nr - 1) * nc + nbr_c.clamp(0, nc - 1)
+        dst = torch.where(valid, slot.gather(1, tid), n)  # (B, 9)
+        key.view(b, n + 1, t * t).scatter_(1, dst[:, :, None].expand(-1, -1, t * t), score)
+        key[:, n] = -math.inf
+    return torch.stack(picks, dim=1), ok
+
+
+def mr_sample(
+    heatmap: torch.Tensor,
+    k: int,
+    resolution_m: float,
+    radius_m: float = 1.8,
+    upsample: int = 2,
+) -> torch.Tensor:
+    """Greedy MR sampling (paper Algorithm 1), incremental and batched.
+
+    The disk integral is computed exactly on the tiles of largest mass first; a map whose
+    picks cannot be proven to be the global argmax that way (a flat map, say) is redone
+    with the integral of the whole map. Either way the picks are those of
+    :func:`mr_sample_literal`.
+
+    Args:
+        heatmap: (B, H, W) non-negative heatmap (any scale) on ``Grid(H, resolution_m)``.
+        k: number of endpoints K.
+        resolution_m: heatmap pixel side (m).
+        radius_m: disk radius R (m); a pixel is inside when its centre is closer than R.
+        upsample: integer bilinear upsampling factor before integrating.
+
+    Returns:
+        (B, K, 2) endpoints in metres (target frame), in pick order, heatmap dtype. They
+        are centres of pixels of ``Grid(H, resolution_m).upsampled(upsample)``. See the
+        module docstring for ties and maps without enough mass.
+    """
+    grid = heatmap_grid(heatmap, resolution_m, k, "mr_sample")
+    fine = _fine_grid(grid, upsample)
+    heights = disk_half_heights(radius_m / fine.resolution_m)
+    r = len(heights) // 2
+    dist = centre_distance(fine, 2 * r, heatmap.device)
+    pruned = 2 * r <= TILE_PX and fine.size_px % TILE_PX == 0
+    chunk = heatmap.shape[0] if heatmap.is_cuda else CPU_CHUNK
+    picks = torch.zeros(heatmap.shape[0], k, 2, dtype=torch.int64, device=heatmap.device)
+    for lo in range(0, heatmap.shape[0], chunk):
+        part = heatmap[lo : lo + chunk]
+        redo = torch.ones(part.shape[0], dtype=torch.bool, device=part.device)
+        if pruned:
+            mass = upsampled_mass(part, upsample, torch.float64).contiguous()
+            picks[lo : lo + chunk], ok = _pruned_greedy(mass, heights, k)
+            redo = ~ok
+        for i in redo.nonzero()[:, 0].tolist():  # full-map path, one map at a time
+            mass = upsampled_mass(part[i : i + 1], upsample, torch.float64).contiguous()
+            key = _full_key(mass, dist, heights)
+            picks[lo + i] = _greedy(mass, key, dist, heights, k)[0][0]
+    return fine.to_metres_t(picks.to(torch.float64)).to(heatmap.dtype)
+
+
+def mr_sample_literal(
+    heatmap: torch.Tensor,
+    k: int,
+    resolution_m: float,
+    radius_m: float = 1.8,
+    upsample: int = 2,
+    dtype: torch.dtype = torch.float32,
+) -> torch.Tensor:
+    """The paper's MR sampler as written: a full disk convolution after every pick.
+
+    Same arguments, result and degenerate-case rules as :func:`mr_sample`; ``dtype`` is the
+    precision of the map and the convolution. Slow (K full-resolution convolutions); kept
+    as the reference and the benchmark baseline.
+    """
+    grid = heatmap_grid(heatmap, resolution_m, k, "mr_sample_literal")
+    fine = _fine_grid(grid, upsample)
+    u = upsampled_mass(heatmap, upsample, dtype)
+    b, hf, wf = u.shape
+    radius_px = radius_m / fine.resolution_m
+    heights = disk_half_heights(radius_px)
+    r = len(heights) // 2
+    off = torch.arange(-r, r + 1, device=u.device, dtype=torch.float64)
+    kernel = ((off[:, None] ** 2 + off[None, :] ** 2) < radius_px**2).to(dtype)[None, None]
+    dist = centre_distance(fine, 0, u.device)
+    rr = torch.arange(hf, device=u.device)[None, :, None]
+    cc = torch.arange(wf, device=u.device)[None, None, :]
+    blocked = torch.zeros(b, hf, wf, dtype=torch.bool, device=u.device)
+    picks = []
+    for _ in range(k):
+        score = F.conv2d(u[:, None], kernel, padding=r)[:, 0].to(torch.float64)
+        key = fallback_key(score, blocked, dist.expand(b, -1, -1))
+        flat = key.reshape(b, -1).argmax(dim=1)
+        rows, cols = flat // wf, flat % wf
+        picks.append(torch.stack([cols, rows], dim=-1))
+        d2 = ((rr - rows[:, None, None]) ** 2 + (cc - cols[:, None, None]) ** 2).to(torch.float64)
+        inside = d2 < radius_px**2  # (B, Hf, Wf)
+        u = u.masked_fill(inside, 0.0)
+        blocked |= inside
+    colrow = torch.stack(picks, dim=1).to(torch.float64)
+    return fine.to_metres_t(colrow).to(heatmap.dtype)
