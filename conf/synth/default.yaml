@@ -1,0 +1,19 @@
+# Config of the synthetic-world generator: python -m home_lab.synth out=... n_train=... seed=...
+# Everything written is a deterministic function of `seed` (not of `workers`).
+out: ${oc.env:HOME_LAB_DATA,data}/synth   # dataset root (map_files/, train/, val/, test_obs/)
+n_train: 2000
+n_val: 400
+n_test: 100
+seed: 0
+oracle_rollouts: 256        # oracle rollouts per sequence (0: no oracle)
+oracle_splits: [val]        # splits that get <split>/oracle.h5
+workers: 2                  # processes
+progress: true
+report: true                # print the oracle multimodality report after generating
+
+hydra:
+  run:
+    dir: .
+  output_subdir: null
+  job:
+    chdir: false

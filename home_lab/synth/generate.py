@@ -1,0 +1,190 @@
+"""Generate a whole synthetic dataset in the Argoverse 1 layout, in parallel, deterministically.
+
+Output under ``out``::
+
+    map_files/                 Argoverse 1 map files of both cities
+    train/data/<id>.csv        50-step sequences
+    val/data/<id>.csv          50-step sequences
+    test_obs/data/<id>.csv     20-step sequences (no future)
+    <split>/oracle.h5          oracle futures (see :mod:`home_lab.synth.oracle`), if requested
+    <split>/synth_meta.csv     seq_id, city, target_off_lane, attempt per sequence
+
+Sequences are processed in fixed chunks of :data:`CHUNK` consecutive indices; each chunk is
+simulated as one batch, and each sequence only reads its own random streams, so the bytes
+written do not depend on the number of workers. Memory stays flat: a worker holds one chunk,
+the parent streams oracle samples to disk chunk by chunk.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Final
+
+import numpy as np
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+from home_lab.synth.oracle import OracleWriter, rollouts
+from home_lab.synth.sequences import NUM_STEPS, simulate_batch, write_csv
+from home_lab.synth.world import SPLIT_DIRS, SynthWorld, build_world, oracle_rng
+from home_lab.types import AV1_HISTORY_STEPS
+
+CHUNK: Final = 32
+
+_WORLD: SynthWorld | None = None
+
+
+@dataclass(frozen=True)
+class ChunkResult:
+    """What a worker hands back for one chunk.
+
+    Attributes:
+        meta: one CSV row (without newline) per sequence.
+        oracle: (seq_id, city, origin (2,), futures (R, 30, 2)) per sequence, if requested.
+    """
+
+    meta: list[str]
+    oracle: list[tuple[str, str, np.ndarray, np.ndarray]]
+
+
+def _init_worker(seed: int) -> None:
+    global _WORLD
+    _WORLD = build_world(seed)
+
+
+def _get_world(seed: int) -> SynthWorld:
+    if _WORLD is None or _WORLD.seed != seed:
+        _init_worker(seed)
+    assert _WORLD is not None
+    return _WORLD
+
+
+def run_chunk(
+    seed: int, split: str, indices: list[int], folder: Path, oracle_rollouts: int
+) -> ChunkResult:
+    """Simulate, write the CSVs of, and (optionally) roll out one chunk of sequences."""
+    world = _get_world(seed)
+    records = simulate_batch(world, split, indices)
+    steps = AV1_HISTORY_STEPS if split == "test" else NUM_STEPS
+    meta, oracle = [], []
+    for rec in records:
+        write_csv(rec, folder, steps)
+        meta.append(f"{rec.seq_id},{rec.city_name},{rec.target_off_lane},{rec.attempt}")
+        if oracle_rollouts > 0:
+            futures = rollouts(
+                world.table,
+                rec.snapshot,
+                int(rec.slots[1]),
+                oracle_rng(seed, split, rec.index),
+                oracle_rollouts,
+            )
+            origin = rec.clean[1, AV1_HISTORY_STEPS - 1]
+            oracle.append((rec.seq_id, rec.city_name, origin, futures))
+    return ChunkResult(meta, oracle)
+
+
+def _star(args: tuple[int, str, list[int], Path, int]) -> ChunkResult:
+    return run_chunk(*args)
+
+
+def _results(
+    tasks: list[tuple[int, str, list[int], Path, int]], workers: int, seed: int
+) -> Iterator[ChunkResult]:
+    if workers <= 1:
+        yield from map(_star, tasks)
+        return
+    ctx = mp.get_context("fork" if os.name == "posix" else "spawn")
+    with ctx.Pool(workers, initializer=_init_worker, initargs=(seed,)) as pool:
+        yield from pool.imap(_star, tasks)
+
+
+def generate(
+    out: Path,
+    n_train: int,
+    n_val: int,
+    n_test: int,
+    seed: int = 0,
+    oracle_rollouts: int = 0,
+    oracle_splits: tuple[str, ...] = ("val",),
+    workers: int = 1,
+    progress: bool = True,
+) -> dict[str, int]:
+    """Write a synthetic Argoverse 1 dataset under ``out``.
+
+    Args:
+        out: dataset root (created).
+        n_train, n_val, n_test: sequences per split.
+        seed: world seed; everything is a deterministic function of it.
+        oracle_rollouts: R rollouts per sequence for the oracle (0: no oracle).
+        oracle_splits: splits that get an ``oracle.h5`` (the test split never does).
+        workers: processes (the output does not depend on it).
+        progress: show a progress bar.
+
+    Returns:
+        Sequences written per split.
+    """
+    for name, n in (("n_train", n_train), ("n_val", n_val), ("n_test", n_test)):
+        if n < 0:
+            raise ValueError(f"synth: {name} must be >= 0, got {n}")
+    out = Path(out)
+    world = build_world(seed)
+    world.write_maps(out / "map_files")
+    counts = {"train": n_train, "val": n_val, "test": n_test}
+    total = sum(counts.values())
+    columns = (
+        TextColumn("[bold]{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeRemainingColumn(),
+    )
+    with Progress(*columns, disable=not progress) as bar:
+        job = bar.add_task("synth", total=total)
+        for split, n in counts.items():
+            bar.update(job, description=f"synth {split}")
+            _write_split(
+                out,
+                split,
+                n,
+                seed,
+                oracle_rollouts if split in oracle_splits and split != "test" else 0,
+                workers,
+                lambda k: bar.advance(job, k),
+            )
+    return counts
+
+
+def _write_split(
+    out: Path, split: str, n: int, seed: int, rollouts_r: int, workers: int, advance: object
+) -> None:
+    folder = out / SPLIT_DIRS[split]
+    folder.mkdir(parents=True, exist_ok=True)
+    split_root = folder.parent
+    tasks = [
+        (seed, split, list(range(i, min(i + CHUNK, n))), folder, rollouts_r)
+        for i in range(0, n, CHUNK)
+    ]
+    writer: OracleWriter | None = None  # opened after the workers fork
+    meta = ["seq_id,city,target_off_lane,attempt"]
+    try:
+        for res in _results(tasks, workers, seed):
+            meta.extend(res.meta)
+            if rollouts_r > 0:
+                if writer is None:
+                    writer = OracleWriter(split_root / "oracle.h5", seed)
+                for seq_id, city, origin, fut in res.oracle:
+                    writer.add(seq_id, city, origin, fut)
+            advance(len(res.meta))  # type: ignore[operator]
+    except BaseException:
+        if writer is not None:
+            writer.abort()
+        raise
+    if rollouts_r > 0 and writer is None:  # an empty split still gets its (empty) file
+        writer = OracleWriter(split_root / "oracle.h5", seed)
+    if writer is not None:
+        writer.close()
+    tmp = split_root / "synth_meta.csv.tmp"
+    tmp.write_text("\n".join(meta) + "\n")
+    tmp.replace(split_root / "synth_meta.csv")

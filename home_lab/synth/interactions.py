@@ -1,0 +1,174 @@
+"""Vehicle-vehicle interactions, vectorised over (B, V, V) pairs of each world.
+
+* :func:`leaders`: the nearest vehicle ahead of each vehicle along its path (current lane, the
+  chosen next lane, the one after it), including vehicles that are still half in this lane
+  during a lane change, vehicles that just took a sibling branch of a fork, and the other side
+  of a merge (zipper order by distance to the merge point).
+* :func:`junction_wait`: who may enter a junction. A junction serves one approach at a time:
+  a vehicle may enter only while no vehicle of another approach holds it (is inside or has
+  been granted), ties between new requests go to the one nearest its stop line. At stop
+  controlled junctions a vehicle must first come to a stop at the line.
+* :func:`lane_change_safe`: gap acceptance in the target lane.
+
+Pair arrays put the vehicle in question on axis 1 (i) and the other vehicle on axis 2 (j).
+"""
+
+from __future__ import annotations
+
+from typing import Final
+
+import numpy as np
+
+from home_lab.synth.lane_table import LaneTable
+from home_lab.synth.state import SimState
+
+#: |d| below which a vehicle still occupies its lane (beyond it is on the shoulder).
+OCCUPY_D_M: Final = 2.9
+#: |d| beyond which a vehicle also occupies the neighbour lane on that side.
+GHOST_D_M: Final = 0.8
+#: A vehicle within this distance of a fork's start still blocks the sibling branches.
+FORK_ZONE_M: Final = 15.0
+#: Merging vehicles order themselves (zipper) within this distance of the merge point.
+MERGE_ZONE_M: Final = 80.0
+#: Route decisions at a fork happen within this distance of the fork (the lane's end).
+DECISION_M: Final = 3.0
+#: Junction requests start within this distance of the stop line (or the stopping distance).
+REQUEST_M: Final = 40.0
+_NONE_I, _NONE_J, _NONE_G = -7, -8, -9
+
+
+def occupancy(st: SimState, tab: LaneTable) -> tuple[np.ndarray, np.ndarray]:
+    """Lanes each vehicle blocks: its own (unless on the shoulder) and a lane-change ghost.
+
+    Returns:
+        occ: (B, V) lane or a sentinel; ghost: (B, V) neighbour lane or a sentinel.
+    """
+    occ = np.where(st.active & (np.abs(st.d) < OCCUPY_D_M), st.lane, _NONE_J)
+    ghost = np.where(st.d > GHOST_D_M, tab.left[st.lane], _NONE_G)
+    ghost = np.where(st.d < -GHOST_D_M, tab.right[st.lane], ghost)
+    ghost = np.where(st.active & (ghost >= 0), ghost, _NONE_G)
+    return occ, ghost
+
+
+def leaders(st: SimState, tab: LaneTable) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Nearest leader of every vehicle.
+
+    Pair terms that no vehicle of the batch can need (no lane-change ghosts, nobody near a
+    fork or a merge) are skipped; the result is the same.
+
+    Returns:
+        gap: (B, V) bumper-to-bumper distance to the leader, metres (inf when none).
+        v_lead: (B, V) the leader's speed, m/s (0 when none).
+        lead: (B, V) int64 slot of the leader (-1 when none).
+    """
+    b, v = st.shape
+    occ, ghost = occupancy(st, tab)
+    any_ghost = bool((ghost >= 0).any())
+    rem = tab.length[st.lane] - st.s
+    nxt_ok = st.next >= 0
+    nxt_safe = np.maximum(st.next, 0)
+    nxt = np.where(nxt_ok, st.next, _NONE_I)
+    # before the decision, every successor is a possible next lane
+    undecided = st.active & (st.next == -1)
+    succ = np.where(undecided[..., None], tab.succ[st.lane], _NONE_I)
+    succ = np.where(succ >= 0, succ, _NONE_I)
+    nxt2 = np.where(nxt_ok, tab.single_succ[nxt_safe], _NONE_I)
+    nxt2 = np.where(nxt2 >= 0, nxt2, _NONE_I)
+    len_next = np.where(nxt_ok, tab.length[nxt_safe], 0.0)
+    oj, gj = occ[:, None, :], ghost[:, None, :]
+    sj = st.s[:, None, :].astype(np.float32)
+    si, remi = st.s[:, :, None].astype(np.float32), rem[:, :, None].astype(np.float32)
+
+    def on(lanes: np.ndarray) -> np.ndarray:
+        li = lanes[:, :, None]
+        return ((oj == li) | (gj == li)) if any_ghost else (oj == li)
+
+    inf = np.float32(np.inf)
+    rel = sj - si
+    g = np.where(on(st.lane) & (rel > 0), rel, inf)
+    g = np.minimum(g, np.where(on(nxt), remi + sj, inf))
+    if undecided.any():
+        for k in range(succ.shape[-1]):
+            g = np.minimum(g, np.where(on(succ[..., k]), remi + sj, inf))
+    g = np.minimum(g, np.where(on(nxt2), (remi + len_next[:, :, None]) + sj, inf))
+    lane_j = st.lane[:, None, :]
+    near_fork = st.active & (tab.fork_parent[st.lane] >= 0) & (st.s < FORK_ZONE_M)
+    if near_fork.any():  # a sibling branch's vehicle near the fork start is still in the way
+        par_j = np.where(near_fork, tab.fork_parent[st.lane], _NONE_J)[:, None, :]
+        par_i = tab.fork_parent[st.lane][:, :, None]
+        sib = (par_j == par_i) & (par_i >= 0) & (lane_j != st.lane[:, :, None]) & (rel > 0)
+        g = np.minimum(g, np.where(sib, rel, inf))
+        par_n = np.where(nxt_ok, tab.fork_parent[nxt_safe], _NONE_I)[:, :, None]
+        sib_n = (par_j == par_n) & (par_n >= 0) & (lane_j != nxt[:, :, None])
+        g = np.minimum(g, np.where(sib_n, remi + sj, inf))
+    merging = st.active & nxt_ok & tab.merge_into[nxt_safe] & (rem < MERGE_ZONE_M)
+    if merging.any():  # merges: the vehicle nearer the shared next lane goes first
+        remj = rem[:, None, :].astype(np.float32)
+        idx = np.arange(v)
+        earlier = (remj < remi) | ((remj == remi) & (idx[None, None, :] < idx[None, :, None]))
+        nm_i = np.where(merging, st.next, _NONE_I)[:, :, None]
+        nm_j = np.where(merging, st.next, _NONE_J)[:, None, :]
+        same_next = (nm_j == nm_i) & (lane_j != st.lane[:, :, None])
+        g = np.minimum(g, np.where(same_next & earlier, remi - remj, inf))
+    diag = np.arange(v)
+    g[:, diag, diag] = inf
+    lead = np.argmin(g, axis=-1)
+    gmin = np.take_along_axis(g, lead[..., None], -1)[..., 0].astype(np.float64)
+    has = np.isfinite(gmin)
+    v_lead = np.where(has, np.take_along_axis(st.v, lead, -1), 0.0)
+    len_lead = np.take_along_axis(st.veh_len, lead, -1)
+    gap = np.where(has, gmin - (st.veh_len + len_lead) / 2, np.inf)
+    return gap, v_lead, np.where(has, lead, -1)
+
+
+def junction_wait(st: SimState, tab: LaneTable) -> np.ndarray:
+    """Update junction grants; return (B, V) bool: must hold at the stop line ahead."""
+    v = st.shape[1]
+    rem = tab.length[st.lane] - st.s
+    ej = np.where(st.active, tab.end_junction[st.lane], -1)
+    commit = np.minimum(st.v**2 / 5.0 + 8.0, REQUEST_M)
+    req = (ej >= 0) & (rem < commit) & (st.mode == 0)
+    if not req.any():
+        return req
+    ctrl = tab.junction_control[ej] & req
+    st.stopped |= ctrl & (rem < st.veh_len / 2 + 3.0) & (st.v < 0.3)
+    appr = tab.approach[st.lane]
+    inside = np.where(st.active, tab.inside_junction[st.lane], -1)
+    claim = np.where(inside >= 0, inside, np.where(st.granted & (ej >= 0), ej, -1))
+    claim = np.where(claim >= 0, claim, _NONE_J)
+    ej_i = np.where(req, ej, _NONE_I)[:, :, None]
+    other = appr[:, None, :] != appr[:, :, None]
+    blocked = ((claim[:, None, :] == ej_i) & other).any(-1)
+    cand = req & ~st.granted & ~blocked & (~ctrl | st.stopped)
+    if not cand.any():
+        return req & ~st.granted
+    idx = np.arange(v)
+    remi, remj = rem[:, :, None], rem[:, None, :]
+    earlier = (remj < remi) | ((remj == remi) & (idx[None, None, :] < idx[None, :, None]))
+    ej_c = np.where(cand, ej, _NONE_J)[:, None, :]
+    beaten = ((ej_c == ej_i) & other & earlier).any(-1)
+    st.granted |= cand & ~beaten
+    return req & ~st.granted
+
+
+def lane_change_safe(
+    st: SimState, tab: LaneTable, target: np.ndarray, s_new: np.ndarray, asking: np.ndarray
+) -> np.ndarray:
+    """(B, V) bool: the gaps in ``target`` lane around ``s_new`` are acceptable.
+
+    Args:
+        st: state.
+        tab: lane table.
+        target: (B, V) target lanes (ignored where ``asking`` is False).
+        s_new: (B, V) arc length the vehicle would have on the target lane.
+        asking: (B, V) bool, vehicles that want to change.
+    """
+    occ, ghost = occupancy(st, tab)
+    ti = np.where(asking, target, _NONE_I)[:, :, None]
+    on = (occ[:, None, :] == ti) | (ghost[:, None, :] == ti)
+    dg = st.s[:, None, :] - s_new[:, :, None]
+    half = (st.veh_len[:, None, :] + st.veh_len[:, :, None]) / 2
+    vi, vj = st.v[:, :, None], st.v[:, None, :]
+    ahead_bad = on & (dg >= 0) & (dg < half + np.maximum(6.0, 0.8 * vi + 2.0 * (vi - vj)))
+    behind_bad = on & (dg < 0) & (-dg < half + np.maximum(6.0, 1.2 * vj + 2.0 * (vj - vi)))
+    return asking & ~(ahead_bad | behind_bad).any(-1)

@@ -1,0 +1,125 @@
+"""The oracle: the true distribution of a target's future, by re-simulating it.
+
+From the full simulator state at the last observed step, R copies of the world run the 30
+future steps as one (R, V) batch. Every copy keeps each driver's parameters and current state
+(lane, speed, desired speed, decisions already taken, junction grants) and draws every later
+random choice afresh (route at the next decision point, lane changes, speed changes, pulling
+over). The target's R futures are samples of what could happen given everything the world
+knows, which is more than the observed history: no forecaster can do better on average.
+
+Storage (``<split>/oracle.h5``, written by :class:`OracleWriter`): one group per sequence id,
+holding ``future`` (R, 30, 2) float16 metres relative to the group attribute ``origin``
+(the target's city position at the last observed step, float64), and attributes ``city`` and
+``rollouts``. File attributes: ``num_future_steps``, ``dt_s``, ``world_seed``, ``format``.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Final
+
+import h5py
+import numpy as np
+
+from home_lab.synth.lane_table import LaneTable
+from home_lab.synth.state import N_TAPE, SimState
+from home_lab.synth.traffic import poses, step
+from home_lab.types import AV1_FUTURE_STEPS
+
+ORACLE_FORMAT: Final = "home_lab.synth.oracle/1"
+
+
+def rollouts(
+    tab: LaneTable,
+    snapshot: SimState,
+    target_slot: int,
+    rng: np.random.Generator,
+    num_rollouts: int,
+    num_steps: int = AV1_FUTURE_STEPS,
+) -> np.ndarray:
+    """Re-simulate a world ``num_rollouts`` times from ``snapshot``.
+
+    Args:
+        tab: lane table.
+        snapshot: (1, V) state at the last observed step.
+        target_slot: slot of the target in ``snapshot``.
+        rng: source of the fresh random choices.
+        num_rollouts: R.
+        num_steps: future steps T_f.
+
+    Returns:
+        (R, T_f, 2) float64 city positions of the target after each future step.
+    """
+    live = np.flatnonzero(snapshot.active[0])
+    if target_slot not in live:
+        raise ValueError(f"oracle target slot {target_slot} is not active in the snapshot")
+    st = snapshot.take(np.array([0]))
+    st = SimState(**{k: getattr(st, k)[:, live] for k in st.__dataclass_fields__}).repeat(
+        num_rollouts
+    )
+    t = int(np.flatnonzero(live == target_slot)[0])
+    tape = rng.random((num_steps, num_rollouts, len(live), N_TAPE))
+    out = np.zeros((num_rollouts, num_steps, 2))
+    for k in range(num_steps):
+        step(st, tab, tape[k])
+        xy, _ = poses(st, tab)
+        out[:, k] = xy[:, t]
+    return out
+
+
+class OracleWriter:
+    """Writes oracle futures to ``path`` atomically (a temporary file renamed on close)."""
+
+    def __init__(self, path: Path, world_seed: int, num_future_steps: int = AV1_FUTURE_STEPS):
+        self.path = Path(path)
+        self.tmp = self.path.with_name(self.path.name + ".tmp")
+        self.file = h5py.File(self.tmp, "w", libver="latest", track_order=True)
+        self.file.attrs.update(
+            {"num_future_steps": num_future_steps, "dt_s": 0.1, "world_seed": world_seed,
+             "format": ORACLE_FORMAT}
+        )  # fmt: skip
+
+    def add(self, seq_id: str, city: str, origin: np.ndarray, futures: np.ndarray) -> None:
+        """Store (R, T_f, 2) city-frame ``futures`` of sequence ``seq_id``."""
+        g = self.file.create_group(seq_id)
+        g.attrs["origin"] = np.asarray(origin, np.float64)
+        g.attrs["city"] = city
+        g.attrs["rollouts"] = futures.shape[0]
+        g.create_dataset("future", data=(futures - origin).astype(np.float16))
+
+    def close(self) -> None:
+        """Finish the file and move it into place."""
+        self.file.close()
+        os.replace(self.tmp, self.path)
+
+    def abort(self) -> None:
+        """Drop the partial file."""
+        self.file.close()
+        self.tmp.unlink(missing_ok=True)
+
+
+def load_oracle(path: Path) -> dict[str, np.ndarray]:
+    """Read an oracle file.
+
+    Args:
+        path: ``oracle.h5`` written by :class:`OracleWriter`.
+
+    Returns:
+        seq_id -> (R, T_f, 2) float64 city-frame future positions of the target.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"oracle file not found: {path}")
+    out: dict[str, np.ndarray] = {}
+    with h5py.File(path, "r") as f:
+        if f.attrs.get("format") != ORACLE_FORMAT:
+            raise ValueError(
+                f"{path}: attribute 'format' is {f.attrs.get('format')!r}, "
+                f"expected {ORACLE_FORMAT!r}"
+            )
+        for seq_id, g in f.items():
+            if "future" not in g or "origin" not in g.attrs:
+                raise ValueError(f"{path}: group {seq_id!r} lacks 'future' or attribute 'origin'")
+            out[seq_id] = g["future"][()].astype(np.float64) + g.attrs["origin"]
+    return out

@@ -1,0 +1,153 @@
+"""Scoring with the oracle: endpoint heatmaps, oracle MR_k / minFDE_k, multimodality.
+
+The oracle forecaster of a sequence knows its R re-simulated futures. Its heatmap is the
+endpoint density on the model's output grid (:func:`endpoint_heatmap`), to which the project's
+samplers apply like to any model heatmap. Without a sampler, :func:`greedy_cover` picks K
+endpoints that each cover the most not yet covered samples within the 2 m miss radius (the
+MR-optimal greedy choice on the samples), which is what :func:`oracle_metrics` scores.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Final
+
+import numpy as np
+import pandas as pd
+from scipy.cluster.hierarchy import fcluster, linkage
+from scipy.ndimage import gaussian_filter
+
+from home_lab.raster.geometry import Grid
+from home_lab.types import rotation_matrix
+
+MISS_THRESHOLD_M: Final = 2.0
+MODE_SEPARATION_M: Final = 4.0
+MODE_MIN_SHARE: Final = 0.05
+
+
+def to_target_frame(xy: np.ndarray, origin: np.ndarray, heading: float) -> np.ndarray:
+    """(..., 2) city metres -> target frame (origin at ``origin``, +x along ``heading``)."""
+    return (np.asarray(xy, np.float64) - origin) @ rotation_matrix(heading)
+
+
+def endpoint_heatmap(
+    futures: np.ndarray, origin: np.ndarray, heading: float, grid: Grid, sigma_px: float = 1.0
+) -> np.ndarray:
+    """Oracle heatmap: density of the R endpoint samples on ``grid``.
+
+    Args:
+        futures: (R, T_f, 2) city-frame oracle futures.
+        origin: (2,) city position of the target frame.
+        heading: city heading of the target frame, radians.
+        grid: output grid (e.g. ``PAPER_OUTPUT_GRID``).
+        sigma_px: Gaussian smoothing in pixels (0: a plain histogram).
+
+    Returns:
+        (H, W) float64 summing to the share of samples inside the grid.
+    """
+    local = to_target_frame(futures[:, -1], origin, heading)
+    idx = grid.pixel_index(local)
+    inside = grid.contains(local)
+    heat = np.zeros((grid.size_px, grid.size_px))
+    np.add.at(heat, (idx[inside, 1], idx[inside, 0]), 1.0 / len(local))
+    if sigma_px > 0:
+        heat = gaussian_filter(heat, sigma_px, mode="constant")
+    return heat
+
+
+def greedy_cover(points: np.ndarray, k: int, radius_m: float = MISS_THRESHOLD_M) -> np.ndarray:
+    """K centres among ``points`` (R, 2), each covering the most uncovered points within radius.
+
+    Once every point is covered, later centres repeat the best remaining candidate (so the
+    result always has K rows).
+    """
+    if k < 1:
+        raise ValueError(f"greedy_cover: k must be >= 1, got {k}")
+    near = np.linalg.norm(points[:, None] - points[None], axis=-1) <= radius_m  # (R, R)
+    left = np.ones(len(points), bool)
+    out = []
+    for _ in range(k):
+        gain = (near & left[None]).sum(1)
+        c = int(np.argmax(gain))
+        out.append(points[c])
+        left &= ~near[c]
+    return np.stack(out)
+
+
+def count_modes(
+    endpoints: np.ndarray,
+    separation_m: float = MODE_SEPARATION_M,
+    min_share: float = MODE_MIN_SHARE,
+) -> int:
+    """Modes of (R, 2) endpoint samples: single-linkage clusters more than ``separation_m``
+    apart holding at least ``min_share`` of the samples each."""
+    if len(endpoints) < 2:
+        return len(endpoints)
+    labels = fcluster(linkage(endpoints, method="single"), t=separation_m, criterion="distance")
+    shares = np.bincount(labels)[1:] / len(endpoints)
+    return int((shares >= min_share).sum())
+
+
+def oracle_metrics(
+    oracle: dict[str, np.ndarray], truth: dict[str, np.ndarray], ks: tuple[int, ...] = (1, 6)
+) -> dict[str, float]:
+    """Oracle MR_k / minFDE_k (greedy cover) against the realised futures, plus modality.
+
+    Args:
+        oracle: seq_id -> (R, T_f, 2) oracle futures.
+        truth: seq_id -> (T_f, 2) realised futures (same frame).
+        ks: numbers of forecasts.
+
+    Returns:
+        ``MR_k``, ``minFDE_k``, ``expected_MR_k`` (uncovered sample share), ``multimodal_share``
+        (share of sequences with >= 2 modes more than 4 m apart), ``mean_modes``, ``count``.
+    """
+    ids = [i for i in oracle if i in truth]
+    if not ids:
+        raise ValueError("oracle_metrics: no sequence id is in both the oracle and the truth")
+    res: dict[str, list[float]] = {}
+    modes = []
+    for i in ids:
+        ends = oracle[i][:, -1]
+        gt = truth[i][-1]
+        modes.append(count_modes(ends))
+        for k in ks:
+            cent = greedy_cover(ends, k)
+            d = np.linalg.norm(cent - gt, axis=-1).min()
+            cover = np.linalg.norm(ends[:, None] - cent[None], axis=-1) <= MISS_THRESHOLD_M
+            res.setdefault(f"MR_{k}", []).append(float(d > MISS_THRESHOLD_M))
+            res.setdefault(f"minFDE_{k}", []).append(float(d))
+            res.setdefault(f"expected_MR_{k}", []).append(1.0 - float(cover.any(1).mean()))
+    out = {k: float(np.mean(v)) for k, v in res.items()}
+    out["multimodal_share"] = float(np.mean(np.array(modes) >= 2))
+    out["mean_modes"] = float(np.mean(modes))
+    out["count"] = float(len(ids))
+    return out
+
+
+def read_target_futures(data_dir: Path, num_history: int = 20) -> dict[str, np.ndarray]:
+    """Realised AGENT futures (T_f, 2) of every CSV in an Argoverse 1 ``data/`` folder."""
+    out = {}
+    for path in sorted(Path(data_dir).glob("*.csv")):
+        df = pd.read_csv(path)
+        if "OBJECT_TYPE" not in df.columns:
+            raise ValueError(f"{path}: no OBJECT_TYPE column")
+        agent = df[df["OBJECT_TYPE"] == "AGENT"].sort_values("TIMESTAMP")
+        out[path.stem] = agent[["X", "Y"]].to_numpy(np.float64)[num_history:]
+    return out
+
+
+def multimodality_report(split_dir: Path) -> dict[str, float]:
+    """Oracle metrics of a generated split folder (``<out>/val``) with an ``oracle.h5``."""
+    from home_lab.synth.oracle import load_oracle
+
+    split_dir = Path(split_dir)
+    return oracle_metrics(
+        load_oracle(split_dir / "oracle.h5"), read_target_futures(split_dir / "data")
+    )
+
+
+def format_report(metrics: dict[str, float]) -> str:
+    """A small text table of :func:`oracle_metrics` output."""
+    rows = [f"{k:>18s}  {v:8.3f}" for k, v in metrics.items()]
+    return "oracle report\n" + "\n".join(rows)

@@ -1,0 +1,206 @@
+"""5 s sequences: simulate batches of worlds, pick the AV and the target, write CSVs.
+
+A world is spawned around a random point, warmed up for :data:`WARMUP_STEPS` (3 s) so that
+car following settles, then recorded for 50 steps at 10 Hz (20 observed + 30 future). The AV
+is the moving vehicle nearest the world centre; other tracks are written only while within
+:data:`SENSOR_RANGE_M` of the AV, so they enter and leave like real ones. The target (AGENT) is
+chosen as in Argoverse: a moving vehicle observed over the whole window, preferring ones with a
+route decision within reach at the last observed step (an "interesting" one). The preference
+looks only at the state at the last observed step, never at what the future then draws.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Final
+
+import numpy as np
+
+from home_lab.synth.spawn import spawn_world
+from home_lab.synth.state import MODE_DRIVE, N_TAPE, SimState
+from home_lab.synth.traffic import poses, step
+from home_lab.synth.world import GRID_CITY_SHARE, SynthWorld, sequence_id, sequence_rng
+from home_lab.types import AV1_FUTURE_STEPS, AV1_HISTORY_STEPS
+
+WARMUP_STEPS: Final = 30
+NUM_STEPS: Final = AV1_HISTORY_STEPS + AV1_FUTURE_STEPS
+SENSOR_RANGE_M: Final = 70.0
+MAX_VEHICLES: Final = 24
+OBS_NOISE_M: Final = 0.02
+MAX_ATTEMPTS: Final = 8
+AV_TRACK_ID: Final = "00000000-0000-0000-0000-000000000000"
+
+
+@dataclass
+class SequenceRecord:
+    """One generated sequence (city metres).
+
+    Attributes:
+        split: split name; index: 0-based index in the split; seq_id: CSV stem.
+        city: city index in the world; city_name: its name.
+        slots: (N,) simulator slots of the written tracks, AV first, target second.
+        positions: (N, 50, 2) observed positions (with observation noise).
+        visible: (N, 50) bool, rows written.
+        clean: (N, 50, 2) noise-free positions; headings: (N, 50) radians.
+        speeds: (N, 50) m/s.
+        snapshot: (1, V) simulator state at the last observed step (oracle start).
+        target_off_lane: the target pulled over or parked at some point of the window.
+        attempt: how many worlds were discarded before this one.
+    """
+
+    split: str
+    index: int
+    seq_id: str
+    city: int
+    city_name: str
+    slots: np.ndarray
+    positions: np.ndarray
+    visible: np.ndarray
+    clean: np.ndarray
+    headings: np.ndarray
+    speeds: np.ndarray
+    snapshot: SimState
+    target_off_lane: bool
+    attempt: int
+
+    @property
+    def target_future(self) -> np.ndarray:
+        """(30, 2) noise-free target future, city metres."""
+        return self.clean[1, AV1_HISTORY_STEPS:]
+
+
+def _run(world: SynthWorld, st: SimState, tape: np.ndarray) -> dict[str, np.ndarray]:
+    """Warm up and record ``st`` (B, V); returns (B, 50, V, ...) tracks and the t19 snapshot."""
+    b, v = st.shape
+    tab = world.table
+    for t in range(WARMUP_STEPS):
+        step(st, tab, tape[t])
+    rec = {
+        k: np.zeros((b, NUM_STEPS, v) + e)
+        for k, e in (("xy", (2,)), ("heading", ()), ("v", ()), ("active", ()), ("mode", ()))
+    }
+    snap = st
+    for t in range(NUM_STEPS):
+        xy, heading = poses(st, tab)
+        rec["xy"][:, t], rec["heading"][:, t], rec["v"][:, t] = xy, heading, st.v
+        rec["active"][:, t], rec["mode"][:, t] = st.active, st.mode
+        if t == AV1_HISTORY_STEPS - 1:
+            snap = st.copy()
+        if t < NUM_STEPS - 1:
+            step(st, tab, tape[WARMUP_STEPS + t])
+    return {**rec, "snapshot": snap}  # type: ignore[dict-item]
+
+
+def _pick(
+    world: SynthWorld, rec: dict, w: int, centre: np.ndarray, rng: np.random.Generator
+) -> tuple[int, int, np.ndarray] | None:
+    """AV slot, target slot and (50, V) visibility of world ``w``; None if no valid target."""
+    active = rec["active"][w] > 0
+    xy = rec["xy"][w]
+    moving = np.linalg.norm(xy[-1] - xy[0], axis=-1) > 4.0
+    always = active.all(axis=0)
+    d0 = np.linalg.norm(xy[0] - centre, axis=-1)
+    av_ok = always & moving
+    if not av_ok.any():
+        return None
+    av = int(np.argmin(np.where(av_ok, d0, np.inf)))
+    dist_av = np.linalg.norm(xy - xy[:, av : av + 1], axis=-1)
+    visible = active & (dist_av <= SENSOR_RANGE_M)
+    snap: SimState = rec["snapshot"]
+    t19 = AV1_HISTORY_STEPS - 1
+    ok = visible.all(axis=0) & moving & (rec["v"][w, t19] > 1.0)
+    ok[av] = False
+    if not ok.any():
+        return None
+    tab = world.table
+    lane, s, v = snap.lane[w], snap.s[w], snap.v[w]
+    to_fork = tab.fork_ahead_m[lane] - s
+    soon = (to_fork < 2.0 * v + 5.0) & (snap.next[w] < 0) & (v > 3.0)  # decides in the future
+    fork = to_fork < 3.0 * v + 15.0
+    score = np.where(ok, 1.0 + 3.0 * soon + 1.0 * fork + 0.5 * rng.random(len(ok)), -np.inf)
+    return av, int(np.argmax(score)), visible
+
+
+def simulate_batch(world: SynthWorld, split: str, indices: list[int]) -> list[SequenceRecord]:
+    """Generate sequences ``indices`` of ``split`` (each from its own seed; order-free)."""
+    done: dict[int, SequenceRecord] = {}
+    pending = list(indices)
+    for attempt in range(MAX_ATTEMPTS):
+        if not pending:
+            break
+        rngs = [sequence_rng(world.seed, split, i, attempt) for i in pending]
+        cities = [0 if r.random() < GRID_CITY_SHARE else 1 for r in rngs]
+        spawned = [
+            spawn_world(world.table, c, r, MAX_VEHICLES) for c, r in zip(cities, rngs, strict=True)
+        ]
+        st = SimState.stack([s for s, _ in spawned])
+        steps = WARMUP_STEPS + NUM_STEPS
+        tape = np.stack([r.random((steps, MAX_VEHICLES, N_TAPE)) for r in rngs], axis=1)
+        rec = _run(world, st, tape)
+        failed = []
+        for w, i in enumerate(pending):
+            pick = _pick(world, rec, w, spawned[w][1], rngs[w])
+            if pick is None:
+                failed.append(i)
+                continue
+            done[i] = _record(world, split, i, cities[w], rec, w, pick, rngs[w], attempt)
+        pending = failed
+    if pending:
+        raise RuntimeError(f"no valid target after {MAX_ATTEMPTS} worlds for {split} {pending}")
+    return [done[i] for i in indices]
+
+
+def _record(
+    world: SynthWorld,
+    split: str,
+    index: int,
+    city: int,
+    rec: dict,
+    w: int,
+    pick: tuple[int, int, np.ndarray],
+    rng: np.random.Generator,
+    attempt: int,
+) -> SequenceRecord:
+    av, target, visible = pick
+    others = [j for j in np.flatnonzero(visible.any(axis=0)) if j not in (av, target)]
+    slots = np.array([av, target] + others, np.int64)
+    clean = rec["xy"][w][:, slots].transpose(1, 0, 2)
+    noise = rng.normal(0.0, OBS_NOISE_M, clean.shape)
+    return SequenceRecord(
+        split=split, index=index, seq_id=sequence_id(split, index), city=city,
+        city_name=world.city_names[city], slots=slots, positions=clean + noise,
+        visible=visible[:, slots].T, clean=clean,
+        headings=rec["heading"][w][:, slots].T, speeds=rec["v"][w][:, slots].T,
+        snapshot=rec["snapshot"].take(np.array([w])),
+        target_off_lane=bool((rec["mode"][w][:, target] != MODE_DRIVE).any()), attempt=attempt,
+    )  # fmt: skip
+
+
+def track_id(slot: int) -> str:
+    """Track id of a simulator slot (the AV keeps the all-zero id, as in Argoverse 1)."""
+    return f"00000000-0000-0000-0000-{slot + 1:012d}"
+
+
+def csv_text(rec: SequenceRecord, num_steps: int = NUM_STEPS) -> str:
+    """The Argoverse 1 CSV of a sequence, first ``num_steps`` steps (20 for the test split)."""
+    t0 = 315_969_000.0 + 10.0 * int(rec.seq_id)
+    ids = [AV_TRACK_ID, track_id(int(rec.slots[1]))] + [track_id(int(s)) for s in rec.slots[2:]]
+    types = ["AV", "AGENT"] + ["OTHERS"] * (len(rec.slots) - 2)
+    lines = ["TIMESTAMP,TRACK_ID,OBJECT_TYPE,X,Y,CITY_NAME"]
+    city = rec.city_name
+    for t in range(num_steps):
+        ts = f"{t0 + 0.1 * t:.1f}"
+        for n in np.flatnonzero(rec.visible[:, t]):
+            x, y = rec.positions[n, t]
+            lines.append(f"{ts},{ids[n]},{types[n]},{x:.4f},{y:.4f},{city}")
+    return "\n".join(lines) + "\n"
+
+
+def write_csv(rec: SequenceRecord, folder: Path, num_steps: int = NUM_STEPS) -> Path:
+    """Write ``<folder>/<seq_id>.csv`` (through a temporary name)."""
+    path = folder / f"{rec.seq_id}.csv"
+    tmp = folder / f".{rec.seq_id}.csv.tmp"
+    tmp.write_text(csv_text(rec, num_steps))
+    tmp.replace(path)
+    return path

@@ -1,0 +1,115 @@
+"""Initial traffic of one world: vehicles scattered on the lanes around a random centre.
+
+Each vehicle gets its driver parameters here; they stay fixed for the vehicle's life (and are
+kept by the oracle's rollouts).
+"""
+
+from __future__ import annotations
+
+from typing import Final
+
+import numpy as np
+
+from home_lab.synth.interactions import leaders
+from home_lab.synth.lane_table import LaneTable
+from home_lab.synth.state import SimState
+from home_lab.synth.traffic import decide
+
+#: Radius around the world centre in which vehicles are placed, metres.
+SPAWN_RADIUS_M: Final = 110.0
+#: Minimum centre distance between spawned vehicles, metres.
+SPAWN_MIN_DIST_M: Final = 9.0
+
+
+def _driver_params(rng: np.random.Generator, n: int, highway: np.ndarray) -> dict[str, np.ndarray]:
+    v0 = rng.uniform(8.0, 15.0, n) * np.where(highway, 1.7, 1.0)
+    return {
+        "v0_base": v0,
+        "headway": rng.uniform(1.0, 2.0, n),
+        "a_max": rng.uniform(1.0, 2.2, n),
+        "b_comf": rng.uniform(1.5, 2.5, n),
+        "s0": rng.uniform(1.5, 2.5, n),
+        "veh_len": rng.uniform(4.2, 5.0, n),
+        "lc_rate": rng.uniform(0.01, 0.06, n),
+        "off_rate": np.where(rng.random(n) < 0.3, rng.uniform(0.02, 0.08, n), 0.0),
+    }
+
+
+def spawn_world(
+    tab: LaneTable, city: int, rng: np.random.Generator, max_vehicles: int
+) -> tuple[SimState, np.ndarray]:
+    """Scatter vehicles around a random point of ``city``.
+
+    Args:
+        tab: lane table.
+        city: city index in ``tab``.
+        rng: the world's generator.
+        max_vehicles: V, slots of the returned state.
+
+    Returns:
+        state: (1, V) state, slots beyond the spawned vehicles inactive;
+        centre: (2,) city metres of the world centre.
+    """
+    lo, hi = int(tab.lane_offset[city]), int(tab.lane_offset[city + 1])
+    lanes = np.arange(lo, hi)
+    road = lanes[tab.inside_junction[lanes] < 0]
+    w = tab.length[road] / tab.length[road].sum()
+    c_lane = int(rng.choice(road, p=w))
+    centre, _ = tab.pose(
+        np.array([c_lane]), np.array([rng.uniform(0, tab.length[c_lane])]), np.zeros(1)
+    )
+    centre = centre[0]
+    spacing = rng.uniform(22.0, 60.0)
+    cand_lane, cand_s = [], []
+    for ln in road:
+        pts = tab.points[tab.start[ln] : tab.start[ln] + tab.n_points[ln]]
+        if np.min(np.linalg.norm(pts - centre, axis=1)) > SPAWN_RADIUS_M:
+            continue
+        s = rng.uniform(0.0, spacing)
+        while s < tab.length[ln] - 1.0:
+            cand_lane.append(ln)
+            cand_s.append(s)
+            s += spacing * rng.uniform(0.6, 1.4)
+    st = SimState.empty(1, max_vehicles)
+    if not cand_lane:
+        return st, centre
+    cl, cs = np.array(cand_lane), np.array(cand_s)
+    xy, _ = tab.pose(cl, cs, np.zeros(len(cl)))
+    order = np.argsort(np.linalg.norm(xy - centre, axis=1), kind="stable")
+    keep: list[int] = []
+    for i in order:
+        if len(keep) == max_vehicles:
+            break
+        if np.linalg.norm(xy[i] - centre) > SPAWN_RADIUS_M:
+            break
+        if keep and np.min(np.linalg.norm(xy[keep] - xy[i], axis=1)) < SPAWN_MIN_DIST_M:
+            continue
+        keep.append(int(i))
+    n = len(keep)
+    k = np.array(keep, np.int64)
+    params = _driver_params(rng, n, tab.highway[cl[k]])
+    st.active[0, :n] = True
+    st.lane[0, :n] = cl[k]
+    st.s[0, :n] = cs[k]
+    for name, val in params.items():
+        getattr(st, name)[0, :n] = val
+    st.v0[0, :n] = params["v0_base"]
+    v_init = np.minimum(params["v0_base"], tab.v_curve[cl[k]]) * rng.uniform(0.5, 1.0, n)
+    near_line = (tab.end_junction[cl[k]] >= 0) & (tab.length[cl[k]] - cs[k] < 45.0)
+    st.v[0, :n] = np.where(near_line, 0.0, v_init)  # queued at the junction, no grant yet
+    _settle(st, tab, rng)
+    return st, centre
+
+
+def _settle(st: SimState, tab: LaneTable, rng: np.random.Generator) -> None:
+    """Drop vehicles spawned too close behind another, and cap speeds to stoppable ones."""
+    decide(st, tab, rng.random(st.shape))
+    for _ in range(4):
+        gap, _, _ = leaders(st, tab)
+        bad = st.active & (gap < 4.0)
+        if not bad.any():
+            break
+        st.active &= ~bad
+    gap, v_lead, _ = leaders(st, tab)
+    room = np.sqrt(2.0 * 2.5 * np.maximum(gap - 2.0, 0.0))
+    st.v = np.where(st.active, np.minimum(st.v, v_lead + room), 0.0)
