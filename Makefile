@@ -5,7 +5,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.setup-stamp
 EXTRAS ?= dev
 
-.PHONY: setup test test-fast lint format typecheck bench demo clean
+.PHONY: setup setup-av2 test test-fast lint format typecheck bench demo clean
 
 setup: $(STAMP)
 
@@ -15,6 +15,14 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[$(EXTRAS)]'
 	touch $(STAMP)
+
+# Optional: the official av2 package (for cross-checks; HOME-lab reads Argoverse 2 without it).
+# av2 depends on opencv-python (GUI build, needs libGL), which shares the cv2/ folder with the
+# headless build: remove both, then put the headless one back without touching av2.
+setup-av2: setup
+	$(PY) -m pip install --quiet -e '.[$(EXTRAS),av2]'
+	$(PY) -m pip uninstall --yes --quiet opencv-python opencv-python-headless
+	$(PY) -m pip install --quiet --no-deps 'opencv-python-headless>=4.9'
 
 test: setup
 	$(PY) -m pytest -q tests

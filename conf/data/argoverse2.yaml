@@ -13,6 +13,10 @@ source:
   _target_: home_lab.data.sources.Argoverse2Source
   root: ${data.root}
   num_history: ${data.num_history}
+  min_focal_history: ${data.num_history}
+  centerline_spacing_m: 1.0
+  drivable_resolution_m: 0.5
+  lane_types: [VEHICLE, BIKE, BUS]
 sample_options:
   _target_: home_lab.data.preprocess.SampleOptions
   max_agents: ${data.max_agents}

@@ -171,8 +171,7 @@ class ShardReader:
     def __init__(self, path: Path) -> None:
         self.path = Path(path)
         footer = read_footer(self.path)
-        self.offsets: np.ndarray = footer["offsets"]
-        self.seq_ids: list[str] = footer["seq_ids"]
+        self.offsets: np.ndarray = footer["offsets"]  # seq ids are not kept: memory stays small
         self.stats: dict[str, Any] = footer["stats"]
         self._file: Any = None
         self._pid = -1

@@ -54,8 +54,7 @@ def cache_dir_for(
         {
             "version": VERSION,
             "source": type(source).__name__,
-            "num_history": getattr(source, "num_history", None),
-            "lane_width": source.derived_lane_width_m,
+            "source_options": source.options(),
             **asdict(opts),
         },
         sort_keys=True,

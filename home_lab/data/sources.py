@@ -7,6 +7,7 @@ process, so a preprocessing worker pays for the maps once.
 from __future__ import annotations
 
 from pathlib import Path
+from collections.abc import Sequence
 from typing import Any, Protocol
 
 from home_lab.data.argoverse1 import discover_split, load_maps, read_sequence
@@ -19,6 +20,10 @@ class SequenceSource(Protocol):
 
     #: Lane width if lane boundaries are derived from centerlines (not stored in the cache).
     derived_lane_width_m: float | None
+
+    def options(self) -> dict[str, Any]:
+        """Every option that changes the scenes it reads (part of the cache key)."""
+        ...
 
     def discover(self, split: str) -> list[Path]:
         """Sorted items (files or folders), one per sequence."""
@@ -63,6 +68,9 @@ class Argoverse1Source:
             self._maps = load_maps(self.map_dir)
         return self._maps
 
+    def options(self) -> dict[str, Any]:
+        return {"num_history": self.num_history, "lane_width_m": self.derived_lane_width_m}
+
     def discover(self, split: str) -> list[Path]:
         return discover_split(self.root, split)
 
@@ -75,12 +83,38 @@ class Argoverse2Source:
 
     Args:
         root: folder holding ``train``, ``val``, ``test``.
+        num_history: observed steps (50 in Argoverse 2).
+        min_focal_history: fewest observed focal-track steps a scenario may have.
+        centerline_spacing_m: vertex spacing of the derived centerlines.
+        drivable_resolution_m: pixel size of the local drivable-area mask.
+        lane_types: lane types kept in the local map.
     """
 
-    def __init__(self, root: str | Path, num_history: int = AV2_HISTORY_STEPS) -> None:
+    def __init__(
+        self,
+        root: str | Path,
+        num_history: int = AV2_HISTORY_STEPS,
+        min_focal_history: int = AV2_HISTORY_STEPS,
+        centerline_spacing_m: float = 1.0,
+        drivable_resolution_m: float = 0.5,
+        lane_types: Sequence[str] = ("VEHICLE", "BIKE", "BUS"),
+    ) -> None:
         self.root = Path(root)
         self.num_history = num_history
+        self.min_focal_history = min_focal_history
+        self.centerline_spacing_m = centerline_spacing_m
+        self.drivable_resolution_m = drivable_resolution_m
+        self.lane_types = tuple(lane_types)
         self.derived_lane_width_m: float | None = None
+
+    def options(self) -> dict[str, Any]:
+        return {
+            "num_history": self.num_history,
+            "min_focal_history": self.min_focal_history,
+            "centerline_spacing_m": self.centerline_spacing_m,
+            "drivable_resolution_m": self.drivable_resolution_m,
+            "lane_types": list(self.lane_types),
+        }
 
     def discover(self, split: str) -> list[Path]:
         from home_lab.data.argoverse2 import discover_scenarios
@@ -90,10 +124,11 @@ class Argoverse2Source:
     def load(self, item: Path) -> Scene:
         from home_lab.data.argoverse2 import load_scenario
 
-        scene = load_scenario(item)
-        if scene.num_history != self.num_history:
-            raise ValueError(
-                f"{item}: Argoverse 2 scenarios observe {scene.num_history} steps; "
-                f"data.source.num_history={self.num_history} is not supported"
-            )
-        return scene
+        return load_scenario(
+            item,
+            num_history=self.num_history,
+            min_focal_history=self.min_focal_history,
+            centerline_spacing_m=self.centerline_spacing_m,
+            drivable_resolution_m=self.drivable_resolution_m,
+            lane_types=self.lane_types,
+        )
