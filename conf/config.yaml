@@ -1,7 +1,7 @@
 # Top-level HOME-lab config: entry points compose it (one override level:
 # defaults <- experiment <- command line).
 defaults:
-  - data: argoverse1
+  - data: synth
   - _self_
 
 seed: 0

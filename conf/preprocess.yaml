@@ -1,6 +1,6 @@
 # python -m home_lab.preprocess data=argoverse1 data.root=... [data.preprocess.workers=8]
 defaults:
-  - data: argoverse1
+  - data: synth
   - _self_
 
 work_dir: ${hydra:runtime.cwd}

@@ -7,11 +7,15 @@ process, so a preprocessing worker pays for the maps once.
 from __future__ import annotations
 
 from pathlib import Path
+import json
+import os
+import shutil
 from collections.abc import Sequence
 from typing import Any, Protocol
 
 from home_lab.data.argoverse1 import discover_split, load_maps, read_sequence
 from home_lab.data.argoverse1_map import Argoverse1Map
+from home_lab.data.errors import DataError
 from home_lab.types import AV1_HISTORY_STEPS, AV2_HISTORY_STEPS, DEFAULT_LANE_WIDTH_M, Scene
 
 
@@ -132,3 +136,76 @@ class Argoverse2Source:
             drivable_resolution_m=self.drivable_resolution_m,
             lane_types=self.lane_types,
         )
+
+
+class SynthSource(Argoverse1Source):
+    """The built-in synthetic world (Argoverse 1 format), generated on first use.
+
+    The world is generated into a temporary folder and renamed to ``root`` when complete,
+    with its generation options in ``root/world.json``; a ``root`` made with other options
+    is an error rather than silently reused.
+
+    Args:
+        root: folder of the generated world (``map_files/``, ``train/``, ``val/``, ...).
+        n_train / n_val / n_test: sequences per split.
+        seed: world seed.
+        oracle_rollouts: oracle rollouts per val sequence (0 = no oracle).
+        workers: generator processes (the output does not depend on it).
+        num_history: observed steps.
+        lane_width_m: lane width of the generated maps.
+    """
+
+    def __init__(
+        self,
+        root: str | Path,
+        n_train: int = 2000,
+        n_val: int = 400,
+        n_test: int = 100,
+        seed: int = 0,
+        oracle_rollouts: int = 256,
+        workers: int = 2,
+        num_history: int = AV1_HISTORY_STEPS,
+        lane_width_m: float = DEFAULT_LANE_WIDTH_M,
+    ) -> None:
+        super().__init__(root, Path(root) / "map_files", num_history, lane_width_m)
+        self.world = {
+            "n_train": n_train,
+            "n_val": n_val,
+            "n_test": n_test,
+            "seed": seed,
+            "oracle_rollouts": oracle_rollouts,
+        }
+        self.workers = workers
+
+    def options(self) -> dict[str, Any]:
+        return {**super().options(), **self.world}
+
+    def ensure(self) -> None:
+        """Generate the world if ``root`` does not hold it yet."""
+        marker = self.root / "world.json"
+        if marker.exists():
+            found = json.loads(marker.read_text())
+            if found != self.world:
+                raise DataError(
+                    marker,
+                    "generate",
+                    f"world made with {found}, config asks for "
+                    f"{self.world}: delete {self.root} or set data.root elsewhere",
+                    "world_mismatch",
+                )
+            return
+        if self.root.exists() and any(self.root.iterdir()):
+            raise DataError(self.root, "", "exists but holds no generated world (world.json)")
+        from home_lab.synth.generate import generate
+
+        tmp = self.root.with_name(f"{self.root.name}.tmp-{os.getpid()}")
+        shutil.rmtree(tmp, ignore_errors=True)
+        generate(out=tmp, workers=self.workers, oracle_splits=("val",), **self.world)
+        (tmp / "world.json").write_text(json.dumps(self.world, indent=2))
+        if self.root.exists():
+            self.root.rmdir()
+        os.replace(tmp, self.root)
+
+    def discover(self, split: str) -> list[Path]:
+        self.ensure()
+        return super().discover(split)
