@@ -1,0 +1,52 @@
+"""Every conf/sampler option instantiates and returns what its functional returns."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import torch
+from hydra.utils import instantiate
+from omegaconf import OmegaConf
+
+from home_lab.samplers import (
+    AllSamplers,
+    FDESampler,
+    fde_trace,
+    kmeans_sample,
+    mr_sample,
+    nms_sample,
+)
+
+CONF = Path(__file__).resolve().parents[2] / "conf" / "sampler"
+
+
+@pytest.mark.parametrize("name", ["nms", "kmeans", "mr", "fde", "all"])
+def test_config_instantiates_and_samples(name: str, multimodal: torch.Tensor) -> None:
+    cfg = OmegaConf.load(CONF / f"{name}.yaml")
+    assert cfg.k == 6 and cfg.resolution_m == 0.5
+    sampler = instantiate(cfg)
+    out = sampler(multimodal[:3])
+    trace = fde_trace(multimodal[:3], 6, 0.5, 7)
+    expected = {
+        "nms": {"nms": nms_sample(multimodal[:3], 6, 0.5)},
+        "kmeans": {"kmeans": kmeans_sample(multimodal[:3], 6, 0.5)},
+        "mr": {"mr": mr_sample(multimodal[:3], 6, 0.5)},
+        "fde": {"fde_L6": trace[6]},
+    }.get(name)
+    if name == "all":
+        assert set(out) == {"nms", "kmeans", "mr", *[f"fde_L{i}" for i in range(8)]}
+        expected = {"mr": trace[0], **{f"fde_L{i}": trace[i] for i in range(8)}}
+    assert expected is not None
+    for key, value in expected.items():
+        torch.testing.assert_close(out[key], value, rtol=0, atol=0)
+
+
+@pytest.mark.parametrize(
+    "build",
+    [lambda: FDESampler(k=0), lambda: FDESampler(iterations=-1), lambda: AllSamplers(radius_m=0)],
+    ids=["k", "iterations", "radius"],
+)
+def test_bad_options_raise(build) -> None:
+    with pytest.raises(ValueError):
+        build()
