@@ -115,7 +115,7 @@ def build_grid_city(
     for iy in range(n):
         for ix in range(n):
             xy = np.array([ix * spacing, iy * spacing]) + rng.uniform(-18, 18, 2)
-            net.junction_control.append(bool(rng.random() < 0.5))
+            net.junction_control.append(bool(rng.random() < 0.3))
             nodes.append(_Node(xy, junction=len(net.junction_control) - 1))
     edges: list[tuple[int, int]] = []
     for iy in range(n):

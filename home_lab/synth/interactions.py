@@ -121,33 +121,80 @@ def leaders(st: SimState, tab: LaneTable) -> tuple[np.ndarray, np.ndarray, np.nd
     return gap, v_lead, np.where(has, lead, -1)
 
 
+def _connectors(st: SimState, tab: LaneTable, ej: np.ndarray, inside: np.ndarray) -> np.ndarray:
+    """(B, V, S) junction connectors each vehicle may use (padding = ``tab.num_lanes``)."""
+    pad = tab.num_lanes
+    succ = tab.succ[st.lane]
+    succ = np.where(succ >= 0, succ, pad)
+    cand = np.where((st.next >= 0)[..., None], np.full_like(succ, pad), succ)
+    cand[..., 0] = np.where(st.next >= 0, st.next, cand[..., 0])
+    cand = np.where((ej >= 0)[..., None], cand, pad)
+    cand[..., 0] = np.where(inside >= 0, st.lane, cand[..., 0])
+    return cand
+
+
+def _conflicting(
+    tab: LaneTable,
+    conn: np.ndarray,
+    who: tuple[np.ndarray, np.ndarray],
+    mask: np.ndarray,
+    rear_s: np.ndarray,
+) -> np.ndarray:
+    """(n,) bool: vehicle ``(b[k], i[k])`` may take a connector that conflicts with one that a
+    masked vehicle holds and has not yet cleared.
+
+    Args:
+        tab: lane table.
+        conn: (B, V, S) connectors per vehicle.
+        who: world and slot arrays (n,) of the vehicles in question.
+        mask: (n, V) bool, the other vehicles that count for each.
+        rear_s: (B, V) arc length of each vehicle's rear on its connector (-inf outside one).
+    """
+    b, i = who
+    mine = conn[b, i][:, None, :, None]  # (n, 1, S, 1)
+    theirs = conn[b][:, :, None, :]  # (n, V, 1, S)
+    clear_at = tab.conflict_s[theirs, mine]  # (n, V, S, S)
+    hit = (clear_at > rear_s[b][:, :, None, None]).any((-1, -2))  # (n, V)
+    hit[np.arange(len(i)), i] = False
+    return (hit & mask).any(-1)
+
+
 def junction_wait(st: SimState, tab: LaneTable) -> np.ndarray:
-    """Update junction grants; return (B, V) bool: must hold at the stop line ahead."""
-    v = st.shape[1]
+    """Update junction grants; return (B, V) bool: must hold at the stop line ahead.
+
+    A vehicle near a stop line requests the junction; it is granted when none of the
+    connectors it may take (all successors before its route decision, else the chosen one)
+    conflicts with a connector held by another vehicle (inside the junction, or granted and
+    approaching). Ties between new requests go to the one nearest its line. At stop-controlled
+    junctions a vehicle must first come to a stop at the line.
+    """
     rem = tab.length[st.lane] - st.s
     ej = np.where(st.active, tab.end_junction[st.lane], -1)
-    commit = np.minimum(st.v**2 / 5.0 + 8.0, REQUEST_M)
+    commit = np.minimum(st.v**2 / 6.0 + 6.0, REQUEST_M)
     req = (ej >= 0) & (rem < commit) & (st.mode == 0)
     if not req.any():
         return req
     ctrl = tab.junction_control[ej] & req
-    st.stopped |= ctrl & (rem < st.veh_len / 2 + 3.0) & (st.v < 0.3)
-    appr = tab.approach[st.lane]
+    st.stopped |= ctrl & (rem < st.veh_len / 2 + 4.0) & (st.v < 1.0)  # (rolling) stop
     inside = np.where(st.active, tab.inside_junction[st.lane], -1)
-    claim = np.where(inside >= 0, inside, np.where(st.granted & (ej >= 0), ej, -1))
-    claim = np.where(claim >= 0, claim, _NONE_J)
-    ej_i = np.where(req, ej, _NONE_I)[:, :, None]
-    other = appr[:, None, :] != appr[:, :, None]
-    blocked = ((claim[:, None, :] == ej_i) & other).any(-1)
-    cand = req & ~st.granted & ~blocked & (~ctrl | st.stopped)
-    if not cand.any():
+    conn = _connectors(st, tab, ej, inside)
+    holds = (inside >= 0) | (st.granted & (ej >= 0))
+    rear = np.where(inside >= 0, st.s - st.veh_len / 2, -np.inf)
+    asking = req & ~st.granted & (~ctrl | st.stopped)
+    who = np.nonzero(asking)
+    if len(who[0]) == 0:
         return req & ~st.granted
-    idx = np.arange(v)
-    remi, remj = rem[:, :, None], rem[:, None, :]
-    earlier = (remj < remi) | ((remj == remi) & (idx[None, None, :] < idx[None, :, None]))
-    ej_c = np.where(cand, ej, _NONE_J)[:, None, :]
-    beaten = ((ej_c == ej_i) & other & earlier).any(-1)
-    st.granted |= cand & ~beaten
+    ok = ~_conflicting(tab, conn, who, holds[who[0]], rear)
+    cand = np.zeros_like(req)
+    cand[who] = ok
+    who = np.nonzero(cand)
+    if len(who[0]):
+        b, i = who
+        remi, remj = rem[b, i][:, None], rem[b]
+        idx = np.arange(st.shape[1])[None]
+        earlier = (remj < remi) | ((remj == remi) & (idx < i[:, None]))
+        beaten = _conflicting(tab, conn, who, cand[b] & earlier, rear)
+        st.granted[b[~beaten], i[~beaten]] = True
     return req & ~st.granted
 
 

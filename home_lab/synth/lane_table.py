@@ -43,7 +43,11 @@ class LaneTable:
         merge_into: (L,) bool, the lane has two or more predecessors (traffic merges into it).
         left, right: (L,) neighbour lanes or -1.
         end_junction, inside_junction, approach: (L,) junction bookkeeping, -1 where none.
-        junction_control: (J,) bool per junction.
+        junction_control: (J + 1,) bool per junction (last entry False, for index -1).
+        conflict_s: (L + 1, L + 1) for connectors ``a``, ``b`` of different approaches of one
+            junction whose vehicles could touch: the arc length on ``a`` past which a vehicle
+            on ``a`` is clear of ``b``; -inf where they never conflict (row / column L is a
+            padding lane).
         is_intersection, shoulder, highway: (L,) bool.
         road_after_m: (L,) road length after each lane before a junction.
         fork_ahead_m: (L,) distance from lane start to the next fork (inf beyond 200 m).
@@ -71,6 +75,7 @@ class LaneTable:
     inside_junction: np.ndarray
     approach: np.ndarray
     junction_control: np.ndarray
+    conflict_s: np.ndarray
     is_intersection: np.ndarray
     shoulder: np.ndarray
     highway: np.ndarray
@@ -114,6 +119,38 @@ def _curve_speed(points: np.ndarray) -> float:
         if j > i:
             best = max(best, abs(head[j] - head[i]) / max(cum[j + 1] - cum[i + 1], 1e-3))
     return float(np.clip(np.sqrt(LATERAL_ACCEL / max(best, 1e-6)), 4.0, 40.0))
+
+
+def _conflicts(points: list[np.ndarray], junction: np.ndarray, approach: np.ndarray) -> np.ndarray:
+    """(L + 1, L + 1) conflict matrix of junction connectors (see :class:`LaneTable`).
+
+    Two connectors conflict when some pair of their vertices is closer than
+    ``2.4 + 2.0 |sin(heading difference)|`` metres: side by side a car is ~1.9 m wide, across
+    each other its corners reach ~2.5 m from its centre.
+    """
+    n = len(points)
+    out = np.full((n + 1, n + 1), -np.inf)
+    heads = []
+    for p in points:
+        d = np.diff(p, axis=0)
+        h = np.arctan2(d[:, 1], d[:, 0])
+        heads.append(np.concatenate([h, h[-1:]]))
+    for j in np.unique(junction[junction >= 0]):
+        lanes = np.flatnonzero(junction == j)
+        for a in lanes:
+            for b in lanes:
+                if b <= a or approach[a] == approach[b]:
+                    continue
+                dist = np.linalg.norm(points[a][:, None] - points[b][None], axis=-1)
+                sin = np.abs(np.sin(heads[a][:, None] - heads[b][None]))
+                close = dist < 2.4 + 2.0 * sin  # (n_a, n_b)
+                if close.any():
+                    for x, y, axis in ((a, b, 1), (b, a, 0)):
+                        cum = np.concatenate(
+                            [[0.0], np.cumsum(np.linalg.norm(np.diff(points[x], axis=0), axis=1))]
+                        )
+                        out[x, y] = cum[close.any(axis)].max() + 1.0
+    return out
 
 
 def build_lane_table(networks: list[RoadNetwork]) -> LaneTable:
@@ -200,6 +237,9 @@ def build_lane_table(networks: list[RoadNetwork]) -> LaneTable:
         inside_junction=np.array(arrays["ij"], np.int64),
         approach=np.array(arrays["appr"], np.int64),
         junction_control=np.array([c for n in networks for c in n.junction_control] + [False]),
+        conflict_s=_conflicts(
+            pts_list, np.array(arrays["ij"], np.int64), np.array(arrays["appr"], np.int64)
+        ),
         is_intersection=np.array([ln.is_intersection for ln in lanes]),
         shoulder=np.array([ln.shoulder for ln in lanes]),
         highway=np.array([ln.highway for ln in lanes]),

@@ -94,8 +94,8 @@ def acceleration(st: SimState, tab: LaneTable) -> tuple[np.ndarray, np.ndarray, 
     nxt = np.maximum(st.next, 0)
     v_any = np.where(tab.succ >= 0, tab.v_curve[np.maximum(tab.succ, 0)], np.inf).min(1)
     v_next = np.where(st.next >= 0, tab.v_curve[nxt], v_any[st.lane])  # cautious before deciding
-    curve = (v_next**2 - v**2) / (2 * np.maximum(rem - 2.0, 1.0))
-    acc = np.minimum(acc, np.where(v > v_next, curve, np.inf))
+    need = (v**2 - v_next**2) / (2 * np.maximum(rem - 2.0, 1.0))  # braking to v_next in time
+    acc = np.minimum(acc, np.where(need > 0.8 * st.b_comf, -need, np.inf))
     return np.clip(acc, -MAX_DECEL, st.a_max), gap, v_lead
 
 
