@@ -14,6 +14,7 @@ from home_lab.types import DEFAULT_LANE_WIDTH_M, AgentSample, AgentType, LocalMa
 
 _MASK_RESOLUTION_M = 0.5
 _STEP_M = 2.0  # centerline vertex spacing
+_MIN_GAP_M = 5.5  # closest approach of two agents' centres (a car length and a margin)
 
 
 def _arc(start: np.ndarray, heading: float, curvature: float, length_m: float) -> np.ndarray:
@@ -65,6 +66,26 @@ def _along(line: np.ndarray, s: np.ndarray) -> np.ndarray:
     return np.stack([np.interp(s, cum, line[:, 0]), np.interp(s, cum, line[:, 1])], axis=1)
 
 
+def _place_agent(
+    rng: np.random.Generator, centers: list[np.ndarray], t: np.ndarray, placed: np.ndarray
+) -> np.ndarray:
+    """(T_h, 2) track of a new agent driving along a random lane at constant speed.
+
+    Like real traffic, it keeps at least ``_MIN_GAP_M`` from the agents already ``placed``
+    (A', T_h, 2) at every step (up to 100 draws, then the last one is kept).
+    """
+    track = np.zeros((len(t), 2))
+    for _ in range(100):
+        line = centers[rng.integers(len(centers))]
+        length = float(np.sum(np.linalg.norm(np.diff(line, axis=0), axis=1)))
+        speed = rng.uniform(0.0, 12.0)
+        s_now = rng.uniform(min(length, -speed * t[0]), length)  # history stays on the lane
+        track = _along(line, s_now + speed * t)
+        if np.min(np.linalg.norm(placed - track, axis=-1), initial=np.inf) >= _MIN_GAP_M:
+            break
+    return track
+
+
 def _drivable(
     lefts: list[np.ndarray], rights: list[np.ndarray], radius_m: float
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -114,11 +135,7 @@ def synthetic_sample(
     valid = np.ones((num_agents, num_history), dtype=bool)
     history[0, :, 0] = 8.0 * t  # the target at 8 m/s along +x, at the origin now
     for a in range(1, num_agents):
-        line = centers[rng.integers(len(centers))]
-        length = float(np.sum(np.linalg.norm(np.diff(line, axis=0), axis=1)))
-        speed = rng.uniform(0.0, 12.0)
-        s_now = rng.uniform(min(length, -speed * t[0]), length)  # history stays on the lane
-        history[a] = _along(line, s_now + speed * t)
+        history[a] = _place_agent(rng, centers, t, history[:a])
         valid[a, : rng.integers(0, num_history // 2)] = False  # tracks that appear late
     history[~valid] = 0.0
     mask, transform = _drivable(lefts, rights, radius_m)

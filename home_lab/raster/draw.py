@@ -38,7 +38,8 @@ def draw_drivable(
     check_image(image, grid)
     if mask.ndim != 2 or mask.size == 0:
         raise ValueError(f"LocalMap.drivable must be a non-empty 2-D mask, got {mask.shape}")
-    src = np.where(mask, np.uint8(255), np.uint8(0))
+    binary = mask if mask.dtype == np.bool_ else mask != 0
+    src = np.multiply(binary.view(np.uint8), np.uint8(255), dtype=np.uint8)  # 0 / 255
     cv2.warpAffine(
         src,
         pixels_to_mask_affine(grid, metres_to_mask),
@@ -168,13 +169,17 @@ def draw_centerlines(
 #: Inset (pixels) applied to each side of a filled box before ``cv2.fillPoly(..., LINE_AA)``.
 #: OpenCV's anti-aliased fill covers the pixels its rounding puts inside the polygon *plus* an
 #: anti-aliased outline, so it inflates a 9 x 4 px box to about 54 px^2 (true: 36). Measured over
-#: random sub-pixel poses, a 0.6 px inset restores the area to within a few percent and keeps the
-#: centroid within about 0.05 px on average, including boxes whose edges fall on pixel borders.
+#: random sub-pixel poses, a 0.6 px inset makes the mean area right (each box within about 20 %)
+#: and keeps the centroid unbiased (mean error < 0.05 px, worst about 0.4 px), including boxes
+#: whose edges fall on pixel borders (tests/raster/test_raster_draw.py).
 AA_FILL_INSET_PX = 0.6
 
 
 def draw_boxes(image: np.ndarray, corners_fixed: np.ndarray, shift: int) -> None:
-    """Fill oriented boxes into ``image`` (H, W) uint8 at value 255, anti-aliased.
+    """Fill oriented boxes into ``image`` (H, W) uint8 at value 255, anti-aliased, one by one.
+
+    One OpenCV call per box: a single ``fillPoly`` call with several polygons fills them with
+    the even-odd rule, so two overlapping boxes would leave a hole where they overlap.
 
     Args:
         image: (H, W) uint8 destination, drawn over.
@@ -182,5 +187,94 @@ def draw_boxes(image: np.ndarray, corners_fixed: np.ndarray, shift: int) -> None
             :func:`geometry.to_cv_fixed_point`.
         shift: fractional bits of ``corners_fixed``.
     """
-    if len(corners_fixed):
-        cv2.fillPoly(image, list(corners_fixed), 255, cv2.LINE_AA, shift)
+    for box in corners_fixed:
+        cv2.fillPoly(image, [box], 255, cv2.LINE_AA, shift)
+
+
+def overlapping_boxes(x: np.ndarray, y: np.ndarray, valid: np.ndarray, margin: float) -> np.ndarray:
+    """(N, n) bool: valid boxes that overlap (or come within ``margin`` of) another valid box
+    of the same step ``k``, by the separating-axis test on convex quadrilaterals.
+
+    Args:
+        x: (N, n, 4) corner x (any units), corners in the order of :func:`agents.box_corners`.
+        y: (N, n, 4) corner y.
+        valid: (N, n) bool.
+        margin: distance below which two boxes count as overlapping.
+    """
+    out = np.zeros(valid.shape, dtype=bool)
+    if valid.shape[1] < 2:
+        return out
+    x, y = x.astype(np.float64), y.astype(np.float64)  # separate planes: long numpy loops
+    cx, cy = 0.5 * (x[..., 0] + x[..., 2]), 0.5 * (y[..., 0] + y[..., 2])  # diagonal midpoint
+    r = np.sqrt(np.max(np.square(x - cx[..., None]) + np.square(y - cy[..., None]), axis=-1))
+    dx, dy = cx[:, :, None] - cx[:, None], cy[:, :, None] - cy[:, None]  # (N, n, n)
+    reach = r[:, :, None] + r[:, None] + margin
+    near = (dx * dx + dy * dy < reach * reach) & valid[:, :, None] & valid[:, None, :]
+    near &= np.triu(np.ones(valid.shape[1], bool), k=1)
+    k, i, j = np.nonzero(near)
+    if not len(k):
+        return out
+    a = np.stack([x[k, i], y[k, i]], axis=-1)  # (M, 4, 2)
+    b = np.stack([x[k, j], y[k, j]], axis=-1)
+    axes = np.concatenate([a[:, :1] - a[:, 1:2], a[:, :1] - a[:, 3:], b[:, :1] - b[:, 1:2],
+                           b[:, :1] - b[:, 3:]], axis=1)  # fmt: skip  # (M, 4, 2) edge normals
+    axes /= np.maximum(np.linalg.norm(axes, axis=-1, keepdims=True), 1e-12)
+    pa = np.einsum("mcd,mad->mac", a, axes)  # (M, 4 axes, 4 corners)
+    pb = np.einsum("mcd,mad->mac", b, axes)
+    apart = (pa.max(-1) + margin < pb.min(-1)) | (pb.max(-1) + margin < pa.min(-1))
+    hit = ~apart.any(axis=1)
+    out[k[hit], i[hit]] = True
+    out[k[hit], j[hit]] = True
+    return out
+
+
+def _min4(v: np.ndarray) -> np.ndarray:
+    return np.minimum(np.minimum(v[..., 0], v[..., 1]), np.minimum(v[..., 2], v[..., 3]))
+
+
+def _max4(v: np.ndarray) -> np.ndarray:
+    return np.maximum(np.maximum(v[..., 0], v[..., 1]), np.maximum(v[..., 2], v[..., 3]))
+
+
+def draw_box_stack(
+    stack: np.ndarray, cols: np.ndarray, rows: np.ndarray, valid: np.ndarray, shift: int
+) -> None:
+    """Fill boxes into a stack of channels, box ``j`` of step ``k`` into ``stack[k]``.
+
+    Same pixels as :func:`draw_boxes` per channel, in fewer OpenCV calls: the C-contiguous
+    (N, H, W) stack is one (N * H, W) image, so one call fills every box of every step (step
+    ``k`` shifted down by ``k * H`` rows). A multi-polygon fill uses the even-odd rule, so boxes
+    that overlap another box of their step (:func:`overlapping_boxes`) are drawn one by one
+    instead, and so are boxes near a channel's top or bottom row, which would spill into the
+    neighbouring channel. Boxes wholly outside the image are skipped.
+
+    Args:
+        stack: (N, H, W) C-contiguous uint8, drawn over.
+        cols: (N, n, 4) int32 fixed-point corner columns (:func:`geometry.to_cv_fixed_point`).
+        rows: (N, n, 4) int32 fixed-point corner rows.
+        valid: (N, n) bool, which boxes to draw.
+        shift: fractional bits of ``cols`` and ``rows``.
+    """
+    N, H, W = stack.shape
+    if stack.dtype != np.uint8 or not stack.flags.c_contiguous:
+        raise ValueError(f"box stack must be C-contiguous uint8, got {stack.dtype}")
+    margin = 2 << shift  # anti-aliasing reaches about one pixel past the polygon
+    top, bottom = _min4(rows), _max4(rows)
+    valid = valid & (_max4(cols) >= -margin) & (_min4(cols) <= ((W - 1) << shift) + margin)
+    valid &= (bottom >= -margin) & (top <= ((H - 1) << shift) + margin)  # in view
+    clear = (top >= margin) & (bottom <= ((H - 1) << shift) - margin)
+    fast = valid & clear
+    crowded = np.flatnonzero(valid.sum(axis=1) >= 2)  # steps where boxes could overlap
+    if len(crowded):
+        hit = overlapping_boxes(cols[crowded], rows[crowded], valid[crowded], float(1 << shift))
+        fast[crowded] &= ~hit
+    if fast.any():
+        band = (np.arange(N, dtype=np.int32) * (H << shift))[:, None, None]
+        corners = np.stack([cols[fast], (rows + band)[fast]], axis=-1)  # (m, 4, 2)
+        tall = stack.reshape(N * H, W)  # a view: the stack is contiguous
+        cv2.fillPoly(tall, list(corners), 255, cv2.LINE_AA, shift)
+    slow = valid & ~fast
+    if slow.any():
+        corners = np.stack([cols[slow], rows[slow]], axis=-1)
+        for k, box in zip(np.nonzero(slow)[0].tolist(), corners, strict=True):
+            cv2.fillPoly(stack[k], [box], 255, cv2.LINE_AA, shift)

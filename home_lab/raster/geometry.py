@@ -154,3 +154,19 @@ def pixels_to_mask_affine(grid: Grid, metres_to_mask: np.ndarray) -> np.ndarray:
     """
     m = np.asarray(metres_to_mask, dtype=np.float64) @ np.linalg.inv(grid.metres_to_pixels_affine())
     return m[:2]
+
+
+def to_cv_fixed_planes(
+    grid: Grid, x_m: np.ndarray, y_m: np.ndarray, shift: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Metres as separate x and y arrays (any equal shapes) -> int32 fixed-point (col, row).
+
+    The same numbers as :func:`to_cv_fixed_point`, for arrays kept as planes (faster in numpy
+    than a trailing axis of 2).
+    """
+    scale = float(1 << shift)
+    col = np.clip(np.asarray(x_m, np.float64) / grid.resolution_m + grid.center, -CV_MAX_ABS_PX,
+                  CV_MAX_ABS_PX)  # fmt: skip
+    row = np.clip(-np.asarray(y_m, np.float64) / grid.resolution_m + grid.center, -CV_MAX_ABS_PX,
+                  CV_MAX_ABS_PX)  # fmt: skip
+    return np.rint(col * scale).astype(np.int32), np.rint(row * scale).astype(np.int32)

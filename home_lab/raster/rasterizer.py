@@ -11,22 +11,21 @@ from __future__ import annotations
 
 import numpy as np
 
-from home_lab.raster.agents import HISTORY_HEADING_KEY, box_corners, motion_headings
+from home_lab.raster.agents import HISTORY_HEADING_KEY, motion_headings
 from home_lab.raster.channels import (
     BOUNDARIES,
     CENTERLINE,
     DRIVABLE,
-    NUM_MAP_CHANNELS,
     ChannelLayout,
 )
 from home_lab.raster.draw import (
     AA_FILL_INSET_PX,
-    draw_boxes,
+    draw_box_stack,
     draw_centerlines,
     draw_drivable,
     draw_polylines,
 )
-from home_lab.raster.geometry import Grid, to_cv_fixed_point
+from home_lab.raster.geometry import Grid, to_cv_fixed_planes
 from home_lab.types import AgentSample
 
 
@@ -162,18 +161,22 @@ class Rasterizer:
                 f"= {(A, T)} radians, got {headings.shape}"
             )
         steps = self.history_steps(T)
-        drawn = steps >= 0
         idx = np.clip(steps, 0, None)
-        valid = sample.history_valid[:, idx] & drawn[None, :]  # (A, N)
+        valid = sample.history_valid[:, idx].T & (steps >= 0)[:, None]  # (N, A)
         inset_m = 2.0 * AA_FILL_INSET_PX * self.grid.resolution_m
-        length_m = max(self.agent_length_m - inset_m, 0.2 * self.agent_length_m)
-        width_m = max(self.agent_width_m - inset_m, 0.2 * self.agent_width_m)
-        corners = box_corners(sample.history[:, idx], headings[:, idx], length_m, width_m)
-        # corners: (A, N, 4, 2) metres
-        fixed = to_cv_fixed_point(self.grid, corners.transpose(1, 0, 2, 3), self.shift)
-        valid_t = valid.T  # (N, A)
-        for k in np.flatnonzero(valid_t.any(axis=1)):
-            if valid_t[k, 0]:
-                draw_boxes(out[NUM_MAP_CHANNELS + k], fixed[k, :1], self.shift)
-            others = fixed[k, 1:][valid_t[k, 1:]]
-            draw_boxes(out[self.layout.others_channel(int(k))], others, self.shift)
+        half_l = 0.5 * max(self.agent_length_m - inset_m, 0.2 * self.agent_length_m)
+        half_w = 0.5 * max(self.agent_width_m - inset_m, 0.2 * self.agent_width_m)
+        lx = np.array([half_l, -half_l, -half_l, half_l])  # box_corners' corner order
+        ly = np.array([half_w, half_w, -half_w, -half_w])
+        theta = headings[:, idx].T[..., None]  # (N, A, 1)
+        c, s = np.cos(theta), np.sin(theta)
+        x = sample.history[:, idx, 0].T[..., None] + c * lx - s * ly  # (N, A, 4) metres
+        y = sample.history[:, idx, 1].T[..., None] + s * lx + c * ly
+        cols, rows = to_cv_fixed_planes(self.grid, x, y, self.shift)
+        # one stack: target boxes (agent 0) on the target channels, the rest on the others'
+        N = len(steps)
+        both = np.concatenate([valid, valid])
+        both[:N, 1:] = False
+        both[N:, 0] = False
+        stack = out[self.layout.target_history.start : self.layout.others_history.stop]
+        draw_box_stack(stack, np.tile(cols, (2, 1, 1)), np.tile(rows, (2, 1, 1)), both, self.shift)

@@ -11,6 +11,7 @@ from home_lab.raster.agents import box_corners
 from home_lab.raster.channels import heading_to_rgb
 from home_lab.raster.draw import (
     AA_FILL_INSET_PX,
+    draw_box_stack,
     draw_boxes,
     draw_centerlines,
     draw_drivable,
@@ -212,3 +213,40 @@ def test_draw_target_errors_name_what_was_expected() -> None:
         draw_polylines(np.zeros((32, 32), np.float32), Polylines.from_list([]), grid, 1, 4)
     with pytest.raises(ValueError, match="drivable"):
         draw_drivable(np.zeros((32, 32), np.uint8), np.zeros((0, 0), bool), np.eye(3), grid)
+
+
+def test_box_stack_equals_one_call_per_channel() -> None:
+    """The stacked fast path draws exactly what per-channel calls draw, edges included."""
+    grid = Grid(48, 0.5)
+    rng = np.random.default_rng(5)
+    N = 6
+    # per channel a 5 x 5 lattice of boxes 7 m apart (no two overlap), shifted at random so
+    # that boxes cross every border of the 24 m image
+    lattice = np.stack(np.meshgrid(np.arange(-2, 3), np.arange(-2, 3)), axis=-1).reshape(-1, 2)
+    centres = 7.0 * lattice[None] + rng.uniform(-1.5, 1.5, size=(N, 1, 2))
+    n = centres.shape[1]
+    corners = box_corners(centres, rng.uniform(-np.pi, np.pi, size=(N, n)), 4.5, 2.0)
+    fixed = to_cv_fixed_point(grid, corners, SHIFT)
+    valid = rng.random((N, n)) < 0.8
+    stacked = np.zeros((N, 48, 48), np.uint8)
+    draw_box_stack(stacked, fixed[..., 0], fixed[..., 1], valid, SHIFT)
+    reference = np.zeros_like(stacked)
+    for k in range(N):
+        draw_boxes(reference[k], fixed[k][valid[k]], SHIFT)
+    np.testing.assert_array_equal(stacked, reference)
+    assert stacked[:, 0].any() and stacked[:, -1].any()  # boxes at the top and bottom rows
+
+
+def test_overlapping_boxes_make_a_union() -> None:
+    """Two overlapping agents in one channel: no even-odd hole where they overlap."""
+    grid = Grid(48, 0.5)
+    centres = np.array([[[0.0, 0.0], [1.5, 0.8], [8.0, 8.0]]])  # two overlap, one apart
+    corners = box_corners(centres, np.array([[0.0, 0.3, 0.0]]), 4.5, 2.0)
+    stack = np.zeros((1, 48, 48), np.uint8)
+    fixed = to_cv_fixed_point(grid, corners, SHIFT)
+    draw_box_stack(stack, fixed[..., 0], fixed[..., 1], np.ones((1, 3), bool), SHIFT)
+    union = np.maximum(
+        _box_reference(grid, centres[0, 0], 0.0, 4.5, 2.0),
+        _box_reference(grid, centres[0, 1], 0.3, 4.5, 2.0),
+    )
+    assert np.all(stack[0][union == 1.0] >= 250)  # every fully covered pixel is lit
