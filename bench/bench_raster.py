@@ -23,7 +23,12 @@ import numpy as np
 
 from home_lab.raster.channels import CENTERLINE
 from home_lab.raster.demo_scene import synthetic_sample
-from home_lab.raster.draw import draw_centerlines, draw_drivable, draw_polylines
+from home_lab.raster.draw import (
+    concat_polylines,
+    draw_centerlines,
+    draw_drivable,
+    draw_polylines,
+)
 from home_lab.raster.rasterizer import Rasterizer
 from home_lab.types import AgentSample
 from home_lab.viz import CONF_DIR, load_rasterizer
@@ -85,8 +90,7 @@ def _stages(raster: Rasterizer, sample: AgentSample) -> dict[str, Callable[[], o
     m, g, s = sample.map, raster.grid, raster.shift
 
     def boundaries() -> None:
-        draw_polylines(out[1], m.left_boundaries, g, 1, s)
-        draw_polylines(out[1], m.right_boundaries, g, 1, s)
+        draw_polylines(out[1], concat_polylines(m.left_boundaries, m.right_boundaries), g, 1, s)
 
     def centerlines() -> None:
         draw_centerlines(rgb, m.centerlines, g, 1, raster.hue_bins, s)

@@ -49,19 +49,29 @@ def motion_headings(positions: np.ndarray, valid: np.ndarray, min_motion_m: floa
     return _fill_from_nearest_valid(theta, good, 0.0)
 
 
+def box_corner_planes(
+    x: np.ndarray, y: np.ndarray, headings: np.ndarray, length_m: float, width_m: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Corners of boxes centred at (``x``, ``y``) (...,) along ``headings`` (...,) radians.
+
+    Returns:
+        Corner x and y, each (..., 4) metres, in the order front-left, rear-left, rear-right,
+        front-right (a simple polygon).
+    """
+    lx = 0.5 * np.array([length_m, -length_m, -length_m, length_m])
+    ly = 0.5 * np.array([width_m, width_m, -width_m, -width_m])
+    c, s = np.cos(headings)[..., None], np.sin(headings)[..., None]  # (..., 1)
+    return x[..., None] + c * lx - s * ly, y[..., None] + s * lx + c * ly
+
+
 def box_corners(
     centres: np.ndarray, headings: np.ndarray, length_m: float, width_m: float
 ) -> np.ndarray:
     """(..., 4, 2) corners (metres) of boxes centred at ``centres`` (..., 2), along ``headings``.
 
-    Corners go front-left, rear-left, rear-right, front-right (a simple polygon).
+    The corners of :func:`box_corner_planes`, stacked.
     """
-    local = 0.5 * np.array(
-        [[length_m, width_m], [-length_m, width_m], [-length_m, -width_m], [length_m, -width_m]]
-    )  # (4, 2)
-    c, s = np.cos(headings)[..., None], np.sin(headings)[..., None]  # (..., 1)
-    x = centres[..., None, 0] + c * local[:, 0] - s * local[:, 1]
-    y = centres[..., None, 1] + s * local[:, 0] + c * local[:, 1]
+    x, y = box_corner_planes(centres[..., 0], centres[..., 1], headings, length_m, width_m)
     return np.stack([x, y], axis=-1)
 
 

@@ -51,6 +51,15 @@ def draw_drivable(
     )
 
 
+def concat_polylines(*parts: Polylines) -> Polylines:
+    """One :class:`Polylines` holding the polylines of every part, in order."""
+    points = np.concatenate([p.points for p in parts], axis=0)
+    sizes = np.concatenate([np.diff(p.offsets) for p in parts])
+    return Polylines(
+        points=points, offsets=np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+    )
+
+
 def _segment_starts(lines: Polylines) -> np.ndarray:
     """(S,) int64 index of the first vertex of every segment of every polyline."""
     n = len(lines.points)
@@ -191,6 +200,14 @@ def draw_boxes(image: np.ndarray, corners_fixed: np.ndarray, shift: int) -> None
         cv2.fillPoly(image, [box], 255, cv2.LINE_AA, shift)
 
 
+def _min4(v: np.ndarray) -> np.ndarray:
+    return np.minimum(np.minimum(v[..., 0], v[..., 1]), np.minimum(v[..., 2], v[..., 3]))
+
+
+def _max4(v: np.ndarray) -> np.ndarray:
+    return np.maximum(np.maximum(v[..., 0], v[..., 1]), np.maximum(v[..., 2], v[..., 3]))
+
+
 def overlapping_boxes(x: np.ndarray, y: np.ndarray, valid: np.ndarray, margin: float) -> np.ndarray:
     """(N, n) bool: valid boxes that overlap (or come within ``margin`` of) another valid box
     of the same step ``k``, by the separating-axis test on convex quadrilaterals.
@@ -206,7 +223,7 @@ def overlapping_boxes(x: np.ndarray, y: np.ndarray, valid: np.ndarray, margin: f
         return out
     x, y = x.astype(np.float64), y.astype(np.float64)  # separate planes: long numpy loops
     cx, cy = 0.5 * (x[..., 0] + x[..., 2]), 0.5 * (y[..., 0] + y[..., 2])  # diagonal midpoint
-    r = np.sqrt(np.max(np.square(x - cx[..., None]) + np.square(y - cy[..., None]), axis=-1))
+    r = np.sqrt(_max4(np.square(x - cx[..., None]) + np.square(y - cy[..., None])))
     dx, dy = cx[:, :, None] - cx[:, None], cy[:, :, None] - cy[:, None]  # (N, n, n)
     reach = r[:, :, None] + r[:, None] + margin
     near = (dx * dx + dy * dy < reach * reach) & valid[:, :, None] & valid[:, None, :]
@@ -226,14 +243,6 @@ def overlapping_boxes(x: np.ndarray, y: np.ndarray, valid: np.ndarray, margin: f
     out[k[hit], i[hit]] = True
     out[k[hit], j[hit]] = True
     return out
-
-
-def _min4(v: np.ndarray) -> np.ndarray:
-    return np.minimum(np.minimum(v[..., 0], v[..., 1]), np.minimum(v[..., 2], v[..., 3]))
-
-
-def _max4(v: np.ndarray) -> np.ndarray:
-    return np.maximum(np.maximum(v[..., 0], v[..., 1]), np.maximum(v[..., 2], v[..., 3]))
 
 
 def draw_box_stack(

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from home_lab.raster.agents import HISTORY_HEADING_KEY, motion_headings
+from home_lab.raster.agents import HISTORY_HEADING_KEY, box_corner_planes, motion_headings
 from home_lab.raster.channels import (
     BOUNDARIES,
     CENTERLINE,
@@ -20,6 +20,7 @@ from home_lab.raster.channels import (
 )
 from home_lab.raster.draw import (
     AA_FILL_INSET_PX,
+    concat_polylines,
     draw_box_stack,
     draw_centerlines,
     draw_drivable,
@@ -131,8 +132,8 @@ class Rasterizer:
         local = sample.map
         grid = self.grid
         draw_drivable(out[DRIVABLE], local.drivable, local.drivable_transform, grid)
-        for lines in (local.left_boundaries, local.right_boundaries):
-            draw_polylines(out[BOUNDARIES], lines, grid, self.boundary_thickness_px, self.shift)
+        boundaries = concat_polylines(local.left_boundaries, local.right_boundaries)
+        draw_polylines(out[BOUNDARIES], boundaries, grid, self.boundary_thickness_px, self.shift)
         rgb = np.zeros((grid.size_px, grid.size_px, 3), np.uint8)
         draw_centerlines(
             rgb, local.centerlines, grid, self.centerline_thickness_px, self.hue_bins, self.shift
@@ -164,14 +165,12 @@ class Rasterizer:
         idx = np.clip(steps, 0, None)
         valid = sample.history_valid[:, idx].T & (steps >= 0)[:, None]  # (N, A)
         inset_m = 2.0 * AA_FILL_INSET_PX * self.grid.resolution_m
-        half_l = 0.5 * max(self.agent_length_m - inset_m, 0.2 * self.agent_length_m)
-        half_w = 0.5 * max(self.agent_width_m - inset_m, 0.2 * self.agent_width_m)
-        lx = np.array([half_l, -half_l, -half_l, half_l])  # box_corners' corner order
-        ly = np.array([half_w, half_w, -half_w, -half_w])
-        theta = headings[:, idx].T[..., None]  # (N, A, 1)
-        c, s = np.cos(theta), np.sin(theta)
-        x = sample.history[:, idx, 0].T[..., None] + c * lx - s * ly  # (N, A, 4) metres
-        y = sample.history[:, idx, 1].T[..., None] + s * lx + c * ly
+        length_m = max(self.agent_length_m - inset_m, 0.2 * self.agent_length_m)
+        width_m = max(self.agent_width_m - inset_m, 0.2 * self.agent_width_m)
+        x, y = box_corner_planes(
+            sample.history[:, idx, 0].T, sample.history[:, idx, 1].T, headings[:, idx].T,
+            length_m, width_m,
+        )  # fmt: skip  # (N, A, 4) metres each
         cols, rows = to_cv_fixed_planes(self.grid, x, y, self.shift)
         # one stack: target boxes (agent 0) on the target channels, the rest on the others'
         N = len(steps)

@@ -11,6 +11,7 @@ from home_lab.raster.agents import box_corners
 from home_lab.raster.channels import heading_to_rgb
 from home_lab.raster.draw import (
     AA_FILL_INSET_PX,
+    concat_polylines,
     draw_box_stack,
     draw_boxes,
     draw_centerlines,
@@ -250,3 +251,12 @@ def test_overlapping_boxes_make_a_union() -> None:
         _box_reference(grid, centres[0, 1], 0.3, 4.5, 2.0),
     )
     assert np.all(stack[0][union == 1.0] >= 250)  # every fully covered pixel is lit
+
+
+def test_concat_polylines_keeps_every_line() -> None:
+    a = Polylines.from_list([np.zeros((3, 2)), np.ones((2, 2))])
+    b = Polylines.from_list([np.full((4, 2), 2.0)])
+    both = concat_polylines(a, b, Polylines.from_list([]))
+    assert len(both) == 3
+    for got, want in zip(both.to_list(), a.to_list() + b.to_list(), strict=True):
+        np.testing.assert_array_equal(got, want)
