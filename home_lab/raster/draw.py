@@ -73,10 +73,11 @@ def _segment_starts(lines: Polylines) -> np.ndarray:
 
 def _visible(fixed: np.ndarray, seg: np.ndarray, grid: Grid, shift: int) -> np.ndarray:
     """(S,) bool: whether the bounding box of each segment touches the image (1 px margin)."""
-    a, b = fixed[seg], fixed[seg + 1]  # (S, 2) fixed-point (col, row)
-    lo = float(-1 << shift)
-    hi = float(grid.size_px << shift)
-    return np.all((np.maximum(a, b) >= lo) & (np.minimum(a, b) <= hi), axis=1)
+    lo, hi = -1 << shift, grid.size_px << shift
+    col, row = fixed[:, 0], fixed[:, 1]  # planes: numpy is slow on a trailing axis of 2
+    c0, c1, r0, r1 = col[seg], col[seg + 1], row[seg], row[seg + 1]
+    inside = (np.maximum(c0, c1) >= lo) & (np.minimum(c0, c1) <= hi)
+    return inside & (np.maximum(r0, r1) >= lo) & (np.minimum(r0, r1) <= hi)
 
 
 def _runs(
@@ -127,8 +128,8 @@ def draw_polylines(
 
 def segment_bins(lines: Polylines, seg: np.ndarray, hue_bins: int) -> np.ndarray:
     """(S,) int64 heading bin of each segment: bin b is centred on angle 2 pi b / hue_bins."""
-    delta = (lines.points[seg + 1] - lines.points[seg]).astype(np.float64)
-    theta = np.arctan2(delta[:, 1], delta[:, 0])
+    x, y = lines.points[:, 0], lines.points[:, 1]
+    theta = np.arctan2(y[seg + 1] - y[seg], x[seg + 1] - x[seg]).astype(np.float64)
     return np.rint(theta * (hue_bins / (2.0 * np.pi))).astype(np.int64) % hue_bins
 
 
@@ -158,7 +159,8 @@ def draw_centerlines(
     check_image(image_rgb, grid, channels=3)
     fixed = to_cv_fixed_point(grid, lines.points, shift)
     seg = _segment_starts(lines)
-    moving = np.any(lines.points[seg + 1] != lines.points[seg], axis=1)
+    x, y = lines.points[:, 0], lines.points[:, 1]
+    moving = (x[seg + 1] != x[seg]) | (y[seg + 1] != y[seg])
     seg = seg[moving & _visible(fixed, seg, grid, shift)]
     lane = np.searchsorted(lines.offsets, seg, side="right")
     runs, bins = _runs(fixed, seg, lane, segment_bins(lines, seg, hue_bins))
