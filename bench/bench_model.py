@@ -50,7 +50,7 @@ def _build(case: Case) -> tuple[nn.Module, int, float]:
     if case.model == "conv":
         return nn.Conv2d(45, 64, 3, padding=1), size, res
     model = HomeModel(
-        PaperCNN(width_mult=width),
+        partial(PaperCNN, width_mult=width),
         partial(HeatmapHead, width_mult=width),
         input_size=size,
         range_layers=range_layers,

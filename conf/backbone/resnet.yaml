@@ -1,6 +1,6 @@
 # Residual CoordConv encoder with the same output shape as paper_cnn (backbone ablation).
 _target_: home_lab.models.backbone.ResidualCoordNet
-in_channels: 45
+_partial_: true  # HomeModel calls it with in_channels
 channels: [64, 128, 256, 512]
 blocks_per_stage: [1, 1, 1, 1]
 stem_channels: 32

@@ -1,9 +1,10 @@
-# The HOME network at the paper's sizes; the raster encoder and the output head come from the
-# `backbone` and `head` groups. CPU preset: model.width_mult=0.25 model.input_size=112
-# model.range_layers=1 (112 px at 1 m/px -> 7 x 7 -> 9 x 9 -> 144 px at 1 m/px, +-72 m).
+# The HOME network at the paper's sizes (pair with raster=paper); the raster encoder and the
+# output head come from the `backbone` and `head` groups (both partials called by HomeModel).
+# (45, 224, 224) -> (512, 14, 14) -> range extension (18, 18) -> heatmap (1, 288, 288).
 _target_: home_lab.models.home.HomeModel
 backbone: ${backbone}
 head: ${head}
+in_channels: 45
 input_size: 224
 range_layers: 2
 range_channels: 512

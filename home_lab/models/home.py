@@ -28,6 +28,7 @@ from home_lab.models.interaction import TargetAttention
 from home_lab.models.layers import scaled
 from home_lab.raster.geometry import Grid
 
+BackboneFactory = Callable[[int], RasterBackbone]
 HeadFactory = Callable[[int, int], nn.Module]
 
 
@@ -35,9 +36,11 @@ class HomeModel(nn.Module):
     """The HOME network.
 
     Args:
-        backbone: raster encoder (e.g. :class:`~home_lab.models.backbone.PaperCNN`).
+        backbone: a factory ``backbone(in_channels) -> raster encoder`` (a Hydra partial of
+            :class:`~home_lab.models.backbone.PaperCNN` or ``ResidualCoordNet``).
         head: a factory ``head(in_channels, encoding_size) -> head module`` (a Hydra partial of
             a class of :mod:`home_lab.models.heads`).
+        in_channels: raster channels C (45 in the paper preset, 25 in the CPU raster preset).
         input_size: side of the input raster in pixels (224 in the paper).
         range_layers: stride-1 transpose convs of the range extension (2 in the paper, 0 off).
         range_channels: their output channels (before width_mult).
@@ -55,8 +58,9 @@ class HomeModel(nn.Module):
 
     def __init__(
         self,
-        backbone: RasterBackbone,
+        backbone: BackboneFactory,
         head: HeadFactory,
+        in_channels: int = 45,
         input_size: int = 224,
         range_layers: int = 2,
         range_channels: int = 512,
@@ -71,9 +75,10 @@ class HomeModel(nn.Module):
         width_mult: float = 1.0,
     ) -> None:
         super().__init__()
-        self.backbone = backbone
+        self.backbone = backbone(in_channels)
+        self.in_channels = in_channels
         self.input_size = input_size
-        self.encoding_size = backbone.encoding_size(input_size)
+        self.encoding_size = self.backbone.encoding_size(input_size)
         d = scaled(history_dim, width_mult)
         self.agents: AgentEncoder | None = None
         self.attention: TargetAttention | None = None
@@ -83,7 +88,7 @@ class HomeModel(nn.Module):
             if use_attention:
                 att = scaled(attention_dim, width_mult)
                 self.attention = TargetAttention(d, att, attention_heads)
-        context_channels = backbone.out_channels + (d if use_history else 0)
+        context_channels = self.backbone.out_channels + (d if use_history else 0)
         self.range_extension = RangeExtension(
             context_channels, scaled(range_channels, width_mult), range_layers
         )
@@ -113,10 +118,11 @@ class HomeModel(nn.Module):
     ) -> torch.Tensor:
         """Context encoding E_context (B, C_r + D, S, S); arguments as :meth:`forward`."""
         B, C, H, W = raster.shape
-        if self.input_size not in (H, W) or H != W:
+        if self.input_size not in (H, W) or H != W or self.in_channels != C:
             raise ValueError(
-                f"raster is {H} x {W} px but the model was built for input_size="
-                f"{self.input_size} (set model.input_size to the raster config's size)"
+                f"raster is (C={C}, {H} x {W} px) but the model was built for in_channels="
+                f"{self.in_channels}, input_size={self.input_size} (set model.in_channels and "
+                "model.input_size to match the raster config)"
             )
         x = raster.float().div_(255.0) if raster.dtype == torch.uint8 else raster
         e_raster = self.backbone(x)

@@ -18,9 +18,11 @@ TINY_CHANNELS = 5
 
 def build_tiny_model(backbone: str = "paper_cnn", head: str = "heatmap", **kw: object) -> HomeModel:
     """A HomeModel at test sizes (same code as the paper preset)."""
-    backbones: dict[str, Callable[[], torch.nn.Module]] = {
-        "paper_cnn": lambda: PaperCNN(TINY_CHANNELS, (8, 8, 16), (1, 1, 1)),
-        "resnet": lambda: ResidualCoordNet(TINY_CHANNELS, (8, 8, 16), (1, 1, 1), stem_channels=8),
+    backbones: dict[str, Callable[..., torch.nn.Module]] = {
+        "paper_cnn": partial(PaperCNN, channels=(8, 8, 16), convs_per_stage=(1, 1, 1)),
+        "resnet": partial(
+            ResidualCoordNet, channels=(8, 8, 16), blocks_per_stage=(1, 1, 1), stem_channels=8
+        ),
     }
     heads = {
         "heatmap": partial(HeatmapHead, decoder_channels=(16, 8, 8)),
@@ -30,11 +32,11 @@ def build_tiny_model(backbone: str = "paper_cnn", head: str = "heatmap", **kw: o
         "regression": partial(RegressionHead, num_modes=3, hidden_dims=(16,)),
     }
     args: dict = dict(
-        input_size=TINY_SIZE, range_channels=16, history_conv_channels=8, history_dim=8,
-        attention_dim=8,
+        in_channels=TINY_CHANNELS, input_size=TINY_SIZE, range_channels=16,
+        history_conv_channels=8, history_dim=8, attention_dim=8,
     )  # fmt: skip
     args.update(kw)
-    return HomeModel(backbones[backbone](), heads[head], **args)  # type: ignore[arg-type]
+    return HomeModel(backbones[backbone], heads[head], **args)  # type: ignore[arg-type]
 
 
 def make_tiny_inputs(

@@ -14,7 +14,6 @@ from home_lab.models.completion import TrajectoryCompletion
 from home_lab.models.home import HomeModel
 
 CONF = Path(__file__).resolve().parents[2] / "conf"
-CPU = ["model.width_mult=0.25", "model.input_size=112", "model.range_layers=1"]
 
 
 def _compose(overrides: list[str]):
@@ -29,17 +28,17 @@ def _groups(name: str) -> list[str]:
 def test_expected_options_exist() -> None:
     assert _groups("backbone") == ["paper_cnn", "resnet"]
     assert _groups("head") == ["heatmap", "regression", "scalar_bottleneck"]
-    assert {"home", "constant_velocity", "completion"} <= set(_groups("model"))
+    assert {"home", "home_cpu", "constant_velocity", "completion"} <= set(_groups("model"))
 
 
 @pytest.mark.parametrize("backbone", _groups("backbone"))
 @pytest.mark.parametrize("head", _groups("head"))
 def test_every_option_instantiates_cpu_preset(backbone: str, head: str) -> None:
-    cfg = _compose([f"+backbone={backbone}", f"+head={head}", "+model=home", *CPU])
+    cfg = _compose([f"+backbone={backbone}", f"+head={head}", "+model=home_cpu"])
     model = instantiate(cfg.model)
     assert isinstance(model, HomeModel)
     assert model.backbone.out_channels == 128 and model.encoding_size == 7
-    raster = torch.zeros(1, 45, 112, 112, dtype=torch.uint8)
+    raster = torch.zeros(1, 25, 112, 112, dtype=torch.uint8)  # the raster=cpu layout
     with torch.no_grad():
         out = model.eval()(raster, torch.zeros(1, 2, 20, 4), torch.tensor([[True, False]]))
     if head == "regression":

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from functools import partial
+
 import pytest
 import torch
 
@@ -74,18 +76,23 @@ def test_wrong_raster_size_is_a_clear_error(tiny_model, tiny_inputs) -> None:
     raster, history, mask = tiny_inputs()
     with pytest.raises(ValueError, match="input_size"):
         model(raster[..., :16, :16], history, mask)
+    with pytest.raises(ValueError, match="in_channels"):
+        model(raster[:, :2], history, mask)
 
 
 def test_bad_backbone_options_raise() -> None:
     with pytest.raises(ValueError, match="convs_per_stage"):
         PaperCNN(45, (8, 16), (1,))
+    with pytest.raises(ValueError, match="convs_per_stage"):
+        HomeModel(partial(PaperCNN, channels=(8, 16), convs_per_stage=(1,)), HeatmapHead)
     with pytest.raises(ValueError, match="divisible"):
-        HomeModel(PaperCNN(45, (8, 16, 32), (1, 1, 1)), HeatmapHead, input_size=30)
+        cnn = partial(PaperCNN, channels=(8, 16, 32), convs_per_stage=(1, 1, 1))
+        HomeModel(cnn, HeatmapHead, input_size=30)
 
 
 @pytest.mark.parametrize("backbone_cls", [PaperCNN, ResidualCoordNet], ids=["paper_cnn", "resnet"])
 def test_paper_preset_maps_224_to_288(backbone_cls) -> None:
-    model = HomeModel(backbone_cls(), HeatmapHead).eval()
+    model = HomeModel(backbone_cls, HeatmapHead).eval()
     raster = torch.randint(0, 256, (1, 45, 224, 224), dtype=torch.uint8)
     history = torch.zeros(1, 3, 20, 4)
     mask = torch.tensor([[True, True, False]])

@@ -1,0 +1,221 @@
+"""HomeLitModule: losses per model kind, validation metrics, resume, checkpoint mismatch."""
+
+from __future__ import annotations
+
+from functools import partial
+from pathlib import Path
+
+import lightning as L
+import numpy as np
+import pytest
+import torch
+from lightning.pytorch.callbacks import ModelCheckpoint
+from torch.utils.data import DataLoader, Dataset
+
+from home_lab.lit_module import HomeLitModule
+from home_lab.models.backbone import PaperCNN
+from home_lab.models.baseline import ConstantVelocityForecaster
+from home_lab.models.completion import TrajectoryCompletion
+from home_lab.models.heads import HeatmapHead, RegressionHead
+from home_lab.models.home import HomeModel
+from home_lab.raster.geometry import Grid
+from home_lab.samplers import MRSampler
+from home_lab.types import Batch
+
+SIZE, RES, C, T_H, T_F = 32, 1.0, 5, 6, 8
+INPUT_GRID = Grid(SIZE, RES)
+
+
+def toy_batch(seed: int, b: int = 8) -> Batch:
+    """A world where the endpoint is drawn on raster channel 0 and the history moves elsewhere.
+
+    The target drives straight along +x at 5 m/s, but its future ends at a random point that
+    the raster marks: a model can read the answer off the raster, constant velocity cannot.
+    """
+    rng = np.random.default_rng(seed)
+    end = rng.uniform(-10, 10, (b, 2)).astype(np.float32)
+    raster = np.zeros((b, C, SIZE, SIZE), np.uint8)
+    col, row = INPUT_GRID.pixel_index(end).T
+    raster[np.arange(b), 0, row, col] = 255
+    t = np.arange(-(T_H - 1), 1) * 0.1
+    hist = np.zeros((b, 3, T_H, 4), np.float32)
+    hist[:, 0, :, 0] = 5.0 * t
+    hist[:, :, :, 3] = t
+    hist[:, 1, :, :2] = rng.normal(0, 5, (b, 1, 2))
+    mask = np.zeros((b, 3), bool)
+    mask[:, 0], mask[::2, 1] = True, True
+    frac = (np.arange(1, T_F + 1) / T_F)[None, :, None]
+    future = (end[:, None] * frac).astype(np.float32)
+    return Batch(
+        raster=torch.from_numpy(raster), history=torch.from_numpy(hist),
+        agent_mask=torch.from_numpy(mask), future=torch.from_numpy(future),
+        future_valid=torch.ones(b, T_F, dtype=torch.bool),
+        has_future=torch.ones(b, dtype=torch.bool),
+        origin=torch.zeros(b, 2, dtype=torch.float64), heading=torch.zeros(b, dtype=torch.float64),
+        seq_id=[f"s{seed}_{i}" for i in range(b)], city=["TOY"] * b,
+    )  # fmt: skip
+
+
+class ToyBatches(Dataset):
+    def __init__(self, n: int, offset: int) -> None:
+        self.batches = [toy_batch(offset + i) for i in range(n)]
+
+    def __len__(self) -> int:
+        return len(self.batches)
+
+    def __getitem__(self, i: int) -> Batch:
+        return self.batches[i]
+
+
+def loader(n: int, offset: int) -> DataLoader:
+    return DataLoader(ToyBatches(n, offset), batch_size=None, shuffle=False)
+
+
+def tiny_home(head: str = "heatmap", width: int = 8) -> HomeModel:
+    heads = {
+        "heatmap": partial(HeatmapHead, decoder_channels=(16, 8, 8)),
+        "regression": partial(RegressionHead, num_modes=6, hidden_dims=(32,)),
+    }
+    cnn = partial(PaperCNN, channels=(width, 16, 16), convs_per_stage=(1, 1, 1))
+    return HomeModel(
+        cnn, heads[head], in_channels=C, input_size=SIZE, range_channels=16,
+        history_conv_channels=8, history_dim=8, attention_dim=8,
+    )  # fmt: skip
+
+
+def lit(model: torch.nn.Module, lr: float = 3e-3) -> HomeLitModule:
+    return HomeLitModule(
+        model,
+        optimizer=partial(torch.optim.Adam, lr=lr),
+        scheduler=partial(torch.optim.lr_scheduler.MultiStepLR, milestones=[2, 3], gamma=0.5),
+        sampler=MRSampler(k=6, resolution_m=RES, radius_m=1.8),
+        output_resolution_m=RES,
+    )
+
+
+def trainer(epochs: int, root: Path | None = None, devices: int = 1, **kw: object) -> L.Trainer:
+    return L.Trainer(
+        max_epochs=epochs, accelerator="cpu", devices=devices, logger=False,
+        enable_checkpointing=root is not None, enable_progress_bar=False,
+        enable_model_summary=False, default_root_dir=root, num_sanity_val_steps=0, **kw,
+    )  # fmt: skip
+
+
+@pytest.fixture(autouse=True)
+def _seed() -> None:
+    L.seed_everything(0, verbose=False)
+
+
+def test_heatmap_fit_learns_and_beats_constant_velocity() -> None:
+    module = lit(tiny_home())
+    tr = trainer(10)
+    first = module.loss(toy_batch(0))[0].item()
+    tr.fit(module, loader(8, 0), loader(2, 100))
+    assert module.loss(toy_batch(0))[0].item() < 0.5 * first
+    got = {k: float(v) for k, v in tr.callback_metrics.items()}
+    assert {"val/minFDE_1", "val/MR_1", "val/minFDE_6", "val/MR_6", "val/loss"} <= set(got)
+    cv = trainer(1).validate(HomeLitModule(ConstantVelocityForecaster(T_F)), loader(2, 100))
+    assert cv[0]["val/MR_6"] > 0.8  # the toy world defeats constant velocity
+    assert got["val/MR_6"] < min(0.5, cv[0]["val/MR_6"])
+    assert got["val/minFDE_6"] <= got["val/minFDE_1"] + 1e-6
+
+
+def test_regression_and_completion_fit() -> None:
+    module = lit(tiny_home("regression"))
+    first = module.loss(toy_batch(0))[0].item()
+    trainer(3).fit(module, loader(4, 0), loader(1, 100))
+    assert module.loss(toy_batch(0))[0].item() < first
+    comp = lit(TrajectoryCompletion(history_steps=T_H, future_steps=T_F), lr=1e-2)
+    first = comp.loss(toy_batch(0))[0].item()
+    tr = trainer(4)
+    tr.fit(comp, loader(4, 0), loader(1, 100))
+    assert comp.loss(toy_batch(0))[0].item() < 0.5 * first
+    assert {"val/ADE", "val/FDE"} <= set(tr.callback_metrics)
+
+
+def test_metrics_match_numpy_on_one_batch() -> None:
+    module = lit(tiny_home()).eval()
+    batch = toy_batch(5)
+    with torch.no_grad():
+        ends, prob = module.predict_endpoints(batch)
+    assert prob is None and ends.shape == (8, 6, 2)
+    d = np.linalg.norm(ends.numpy() - batch.future[:, -1:].numpy(), axis=-1)  # (B, K)
+    res = trainer(1).validate(module, DataLoader([batch], batch_size=None))[0]
+    assert res["val/minFDE_1"] == pytest.approx(d[:, 0].mean(), rel=1e-5)
+    assert res["val/minFDE_6"] == pytest.approx(d.min(1).mean(), rel=1e-5)
+    assert res["val/MR_6"] == pytest.approx((d.min(1) > 2.0).mean())
+
+
+def test_resume_continues_exactly(tmp_path: Path) -> None:
+    straight = lit(tiny_home())
+    trainer(3).fit(straight, loader(3, 0))
+    ckpt_cb = ModelCheckpoint(dirpath=tmp_path, save_last=True)
+    L.seed_everything(0, verbose=False)
+    first = lit(tiny_home())
+    trainer(2, tmp_path, callbacks=[ckpt_cb]).fit(first, loader(3, 0))
+    resumed = lit(tiny_home())
+    tr = trainer(3, tmp_path)
+    tr.fit(resumed, loader(3, 0), ckpt_path=str(tmp_path / "last.ckpt"))
+    assert tr.current_epoch == 3
+    assert tr.lr_scheduler_configs[0].scheduler.last_epoch == 3
+    expected, got = straight.state_dict(), resumed.state_dict()
+    assert list(expected) == list(got)
+    for name, value in expected.items():
+        torch.testing.assert_close(got[name], value, msg=name)
+
+
+def test_mismatched_checkpoint_is_a_clear_error(tmp_path: Path) -> None:
+    module = lit(tiny_home())
+    tr = trainer(1, tmp_path)
+    tr.fit(module, loader(1, 0))
+    ckpt = next(tmp_path.rglob("*.ckpt"))
+    other = lit(tiny_home(width=12))
+    with pytest.raises(ValueError, match="does not match the configured model"):
+        trainer(2, tmp_path).fit(other, loader(1, 0), ckpt_path=str(ckpt))
+
+
+def test_bad_options_raise() -> None:
+    with pytest.raises(ValueError, match="sampler"):
+        HomeLitModule(tiny_home(), sampler=None)
+    with pytest.raises(ValueError, match="resolution_m"):
+        HomeLitModule(tiny_home(), sampler=MRSampler(k=6, resolution_m=0.5), output_resolution_m=1)
+    with pytest.raises(ValueError, match="k = 3"):
+        HomeLitModule(tiny_home(), sampler=MRSampler(k=3, resolution_m=1), output_resolution_m=1)
+
+
+class ToySamples(Dataset):
+    """The toy world one sample at a time (for loaders with a DistributedSampler)."""
+
+    def __init__(self, n_batches: int, offset: int) -> None:
+        self.batches = [toy_batch(offset + i) for i in range(n_batches)]
+
+    def __len__(self) -> int:
+        return 8 * len(self.batches)
+
+    def __getitem__(self, i: int) -> Batch:
+        b, j = divmod(i, 8)
+        full = self.batches[b]
+        fields = {k: v[j : j + 1] for k, v in vars(full).items()}
+        return Batch(**fields)
+
+
+def collate_batches(items: list[Batch]) -> Batch:
+    def cat(name: str) -> object:
+        values = [getattr(x, name) for x in items]
+        return torch.cat(values) if isinstance(values[0], torch.Tensor) else sum(values, [])
+
+    return Batch(**{name: cat(name) for name in vars(items[0])})
+
+
+@pytest.mark.slow
+def test_ddp_cpu_validation_matches_single_process(tmp_path: Path) -> None:
+    data = DataLoader(ToySamples(2, 200), batch_size=4, collate_fn=collate_batches)
+    module = lit(tiny_home())
+    ddp = trainer(1, tmp_path, devices=2, strategy="ddp_spawn")
+    ddp.fit(module, loader(2, 0), data)  # validated by 2 processes, 8 samples each
+    multi = {k: float(v) for k, v in ddp.callback_metrics.items() if k.startswith("val/")}
+    ckpt = str(next(tmp_path.rglob("*.ckpt")))  # written after that validation
+    single = trainer(1).validate(lit(tiny_home()), data, ckpt_path=ckpt)[0]
+    assert set(multi) == set(single) and "val/MR_6" in single
+    for name, value in single.items():
+        assert multi[name] == pytest.approx(value, rel=1e-5, abs=1e-7), name
