@@ -20,7 +20,8 @@ import torch
 
 from home_lab.samplers.baselines import kmeans_sample, nms_sample
 from home_lab.samplers.fde import fde_sample, fde_step, fde_trace
-from home_lab.samplers.mr import mr_sample, mr_sample_literal
+from home_lab.samplers.mr import mr_sample
+from home_lab.samplers.mr_literal import mr_sample_literal
 from home_lab.samplers.windows import gather_windows, heatmap_grid, normalised
 
 __all__ = [

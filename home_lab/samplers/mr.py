@@ -5,8 +5,9 @@ per pixel), then K times: integrate it over the disk ``||c - x|| < R`` around ev
 (R = 1.8 m), pick the argmax ``c_k``, and set the heatmap to zero inside that disk.
 
 :func:`mr_sample` integrates once, then after each pick recomputes the integral only where it
-changed (pixels within 2R of the pick), batched; :func:`mr_sample_literal` re-convolves the
-whole map after every pick, exactly as written, and serves as the slow reference.
+changed (pixels within 2R of the pick), batched;
+:func:`~home_lab.samplers.mr_literal.mr_sample_literal` re-convolves the whole map after
+every pick, exactly as written, and serves as the slow reference.
 
 Ties and degenerate maps (both functions behave identically):
 
@@ -40,27 +41,28 @@ from home_lab.samplers.windows import (
 
 
 def upsampled_mass(heatmap: torch.Tensor, upsample: int, dtype: torch.dtype) -> torch.Tensor:
-    """(B, H, W) heatmap -> (B, sH, sW) unit-mass map upsampled bilinearly (align_corners=False).
+    """(B, H, W) heatmap -> (B, sH, sW) map upsampled bilinearly (align_corners=False).
 
-    The upsampled map lives on ``Grid(H, resolution_m).upsampled(upsample)``.
+    The heatmap is normalised to unit mass in ``dtype``, then upsampled in ``dtype``; the
+    result lives on ``Grid(H, resolution_m).upsampled(upsample)``.
     """
     if upsample < 1:
         raise ValueError(f"mr_sample: upsample must be an integer >= 1, got {upsample}")
     p = normalised(heatmap, dtype)
     if upsample == 1:
         return p
-    up = F.interpolate(p[:, None], scale_factor=upsample, mode="bilinear", align_corners=False)
-    return up[:, 0]
+    return F.interpolate(p[:, None], scale_factor=upsample, mode="bilinear")[:, 0]
 
 
-def _fine_grid(grid: Grid, upsample: int) -> Grid:
+def fine_grid(grid: Grid, upsample: int) -> Grid:
     return grid.upsampled(upsample) if upsample > 1 else grid
 
 
 #: Side (fine pixels) of the tiles whose mass bounds the disk integral (pruned path).
 TILE_PX: int = 16
-#: Number of tiles per map whose disk integrals are computed exactly (pruned path).
-ACTIVE_TILES: int = 48
+#: Tiles per map whose disk integrals are computed exactly, tried in turn (pruned path);
+#: maps still unproven after the last try are redone on the whole map.
+ACTIVE_TILES: tuple[int, ...] = (48, 192)
 #: Maps processed together on CPU (keeps the working set in cache).
 CPU_CHUNK: int = 4
 
@@ -128,14 +130,19 @@ def _full_key(mass: torch.Tensor, dist: torch.Tensor, heights: list[int]) -> tor
 
 
 def _tile_bounds(mass: torch.Tensor) -> torch.Tensor:
-    """(B, nr, nc) mass of the 3 x 3 tile neighbourhood of every TILE_PX tile."""
+    """(B, nr, nc) upper bound on the disk mass of every pixel of each TILE_PX tile.
+
+    The disks centred in a tile lie in the tile grown by r <= TILE_PX / 2, hence in the
+    4 x 4 half tiles around it; the bound is their mass.
+    """
     b, hf, wf = mass.shape
-    t = TILE_PX
-    nr, nc = hf // t, wf // t
-    tiles = F.pad(mass.view(b, nr, t, nc, t).sum(dim=(2, 4)), (1, 1, 1, 1))
-    bound = tiles[:, 0:nr, 0:nc].clone()
-    for i, j in [(i, j) for i in range(3) for j in range(3)][1:]:
-        bound += tiles[:, i : i + nr, j : j + nc]
+    h = TILE_PX // 2
+    nr, nc = hf // TILE_PX, wf // TILE_PX
+    halves = F.avg_pool2d(mass[:, None], h)[:, 0] * float(h * h)  # (B, 2 nr, 2 nc) sums
+    halves = F.pad(halves, (1, 1, 1, 1))
+    bound = halves[:, 0 : 2 * nr : 2, 0 : 2 * nc : 2].clone()
+    for i, j in [(i, j) for i in range(4) for j in range(4)][1:]:
+        bound += halves[:, i : i + 2 * nr : 2, j : j + 2 * nc : 2]
     return bound
 
 
@@ -153,21 +160,22 @@ def _tile_scores(
 
 
 def _pruned_greedy(
-    mass: torch.Tensor, heights: list[int], k: int
+    mass: torch.Tensor, heights: list[int], k: int, active: int
 ) -> tuple[torch.Tensor, torch.Tensor]:
-    """K greedy picks searched only among the ACTIVE_TILES tiles of largest mass bound.
+    """K greedy picks searched only among the ``active`` tiles of largest mass bound.
 
-    A tile's bound is the mass of its 3 x 3 tile neighbourhood, which holds every disk
-    centred in the tile (r <= TILE_PX). Zeroing only lowers disk masses, so a pick whose
-    value is unique among the candidates and exceeds the largest bound of the other tiles
-    is the global row-major argmax. After a pick, the 3 x 3 tiles around it (which hold
-    every pixel within 2r of it, 2r <= TILE_PX) are rescored.
+    A tile's bound (:func:`_tile_bounds`) holds every disk centred in the tile. Zeroing
+    only lowers disk masses, so a pick whose value is unique among the candidates and
+    exceeds the largest bound of the other tiles is the global row-major argmax. After a
+    pick, the 3 x 3 tiles around it (which hold every pixel within 2r of it, 2r <=
+    TILE_PX) are rescored.
 
     Args:
         mass: (B, Hf, Wf) float64 upsampled mass, Hf and Wf multiples of TILE_PX; its
             picked disks are zeroed in place.
         heights: disk half heights.
         k: number of picks.
+        active: number of tiles scored exactly.
 
     Returns:
         picks (B, K, 2) int64 (col, row), and (B,) bool: whether they are proven exact.
@@ -175,7 +183,7 @@ def _pruned_greedy(
     b, hf, wf = mass.shape
     r, t = len(heights) // 2, TILE_PX
     nr, nc = hf // t, wf // t
-    n = min(ACTIVE_TILES, nr * nc)
+    n = min(active, nr * nc)
     top = torch.topk(_tile_bounds(mass).view(b, -1), min(n + 1, nr * nc), dim=1)
     outside = top.values[:, n] if n < nr * nc else torch.zeros_like(top.values[:, 0])
     tile_r, tile_c = top.indices[:, :n] // nc, top.indices[:, :n] % nc  # (B, N)
@@ -226,7 +234,7 @@ def mr_sample(
     The disk integral is computed exactly on the tiles of largest mass first; a map whose
     picks cannot be proven to be the global argmax that way (a flat map, say) is redone
     with the integral of the whole map. Either way the picks are those of
-    :func:`mr_sample_literal`.
+    :func:`~home_lab.samplers.mr_literal.mr_sample_literal`.
 
     Args:
         heatmap: (B, H, W) non-negative heatmap (any scale) on ``Grid(H, resolution_m)``.
@@ -241,64 +249,25 @@ def mr_sample(
         module docstring for ties and maps without enough mass.
     """
     grid = heatmap_grid(heatmap, resolution_m, k, "mr_sample")
-    fine = _fine_grid(grid, upsample)
+    fine = fine_grid(grid, upsample)
     heights = disk_half_heights(radius_m / fine.resolution_m)
     r = len(heights) // 2
     dist = centre_distance(fine, 2 * r, heatmap.device)
-    pruned = 2 * r <= TILE_PX and fine.size_px % TILE_PX == 0
+    pruned = 2 * r <= TILE_PX and fine.size_px % TILE_PX == 0  # (so r <= TILE_PX / 2)
     chunk = heatmap.shape[0] if heatmap.is_cuda else CPU_CHUNK
     picks = torch.zeros(heatmap.shape[0], k, 2, dtype=torch.int64, device=heatmap.device)
     for lo in range(0, heatmap.shape[0], chunk):
         part = heatmap[lo : lo + chunk]
-        redo = torch.ones(part.shape[0], dtype=torch.bool, device=part.device)
-        if pruned:
-            mass = upsampled_mass(part, upsample, torch.float64).contiguous()
-            picks[lo : lo + chunk], ok = _pruned_greedy(mass, heights, k)
-            redo = ~ok
-        for i in redo.nonzero()[:, 0].tolist():  # full-map path, one map at a time
+        todo = torch.arange(part.shape[0], device=part.device)
+        for active in ACTIVE_TILES if pruned else ():
+            if todo.numel() == 0:
+                break
+            mass = upsampled_mass(part[todo], upsample, torch.float64).contiguous()
+            found, ok = _pruned_greedy(mass, heights, k, active)
+            picks[lo + todo[ok]] = found[ok]
+            todo = todo[~ok]
+        for i in todo.tolist():  # the whole map, one map at a time
             mass = upsampled_mass(part[i : i + 1], upsample, torch.float64).contiguous()
             key = _full_key(mass, dist, heights)
             picks[lo + i] = _greedy(mass, key, dist, heights, k)[0][0]
     return fine.to_metres_t(picks.to(torch.float64)).to(heatmap.dtype)
-
-
-def mr_sample_literal(
-    heatmap: torch.Tensor,
-    k: int,
-    resolution_m: float,
-    radius_m: float = 1.8,
-    upsample: int = 2,
-    dtype: torch.dtype = torch.float32,
-) -> torch.Tensor:
-    """The paper's MR sampler as written: a full disk convolution after every pick.
-
-    Same arguments, result and degenerate-case rules as :func:`mr_sample`; ``dtype`` is the
-    precision of the map and the convolution. Slow (K full-resolution convolutions); kept
-    as the reference and the benchmark baseline.
-    """
-    grid = heatmap_grid(heatmap, resolution_m, k, "mr_sample_literal")
-    fine = _fine_grid(grid, upsample)
-    u = upsampled_mass(heatmap, upsample, dtype)
-    b, hf, wf = u.shape
-    radius_px = radius_m / fine.resolution_m
-    heights = disk_half_heights(radius_px)
-    r = len(heights) // 2
-    off = torch.arange(-r, r + 1, device=u.device, dtype=torch.float64)
-    kernel = ((off[:, None] ** 2 + off[None, :] ** 2) < radius_px**2).to(dtype)[None, None]
-    dist = centre_distance(fine, 0, u.device)
-    rr = torch.arange(hf, device=u.device)[None, :, None]
-    cc = torch.arange(wf, device=u.device)[None, None, :]
-    blocked = torch.zeros(b, hf, wf, dtype=torch.bool, device=u.device)
-    picks = []
-    for _ in range(k):
-        score = F.conv2d(u[:, None], kernel, padding=r)[:, 0].to(torch.float64)
-        key = fallback_key(score, blocked, dist.expand(b, -1, -1))
-        flat = key.reshape(b, -1).argmax(dim=1)
-        rows, cols = flat // wf, flat % wf
-        picks.append(torch.stack([cols, rows], dim=-1))
-        d2 = ((rr - rows[:, None, None]) ** 2 + (cc - cols[:, None, None]) ** 2).to(torch.float64)
-        inside = d2 < radius_px**2  # (B, Hf, Wf)
-        u = u.masked_fill(inside, 0.0)
-        blocked |= inside
-    colrow = torch.stack(picks, dim=1).to(torch.float64)
-    return fine.to_metres_t(colrow).to(heatmap.dtype)

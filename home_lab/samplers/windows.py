@@ -40,16 +40,17 @@ def heatmap_grid(heatmap: torch.Tensor, resolution_m: float, k: int, func: str) 
         raise ValueError(f"{func}: heatmap must be a floating tensor, got {heatmap.dtype}")
     if k < 1:
         raise ValueError(f"{func}: k must be >= 1, got {k}")
-    if heatmap.numel() and not bool(torch.isfinite(heatmap).all() & (heatmap >= 0).all()):
+    # a NaN or inf anywhere makes the sum non-finite; a negative value shows in the minimum
+    if heatmap.numel() and not bool(torch.isfinite(heatmap.sum()) & (heatmap.amin() >= 0)):
         raise ValueError(f"{func}: heatmap must be finite and non-negative")
     return Grid(int(heatmap.shape[-1]), float(resolution_m))
 
 
 def normalised(heatmap: torch.Tensor, dtype: torch.dtype = torch.float64) -> torch.Tensor:
-    """(B, H, W) heatmap scaled to unit mass per map (an all-zero map stays zero)."""
+    """(B, H, W) heatmap in ``dtype`` scaled to unit mass per map (an all-zero map stays zero)."""
     h = heatmap.to(dtype)
     total = h.sum(dim=(-2, -1), keepdim=True)
-    return torch.where(total > 0, h / total.clamp_min(torch.finfo(dtype).tiny), h)
+    return h * torch.where(total > 0, 1.0 / total.clamp_min(torch.finfo(dtype).tiny), 1.0)
 
 
 def disk_half_heights(radius_px: float) -> list[int]:

@@ -60,7 +60,7 @@ def test_agrees_with_literal_on_flat_noise_and_odd_sizes() -> None:
 
 def test_pruned_fallback_to_full_map(multimodal: torch.Tensor, monkeypatch) -> None:
     want = mr_sample(multimodal, 6, 0.5)
-    monkeypatch.setattr(mr_module, "ACTIVE_TILES", 1)  # most maps must be redone in full
+    monkeypatch.setattr(mr_module, "ACTIVE_TILES", (1, 2))  # most maps redone in full
     torch.testing.assert_close(mr_sample(multimodal, 6, 0.5), want, rtol=0, atol=0)
 
 
