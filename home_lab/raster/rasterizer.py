@@ -153,6 +153,10 @@ class Rasterizer:
                 f"AgentSample {sample.seq_id}: history must be (A, T_h, 2) like history_valid "
                 f"{(A, T)}, got {sample.history.shape}"
             )
+        if not np.isfinite(sample.history[sample.history_valid]).all():
+            raise ValueError(
+                f"AgentSample {sample.seq_id}: history has NaN/inf positions at valid steps"
+            )
         headings = sample.extra.get(HISTORY_HEADING_KEY)
         if headings is None:
             headings = motion_headings(sample.history, sample.history_valid, self.min_motion_m)

@@ -270,3 +270,29 @@ def test_bad_history_shape_names_the_sample() -> None:
     sample.history = sample.history[:, :5]
     with pytest.raises(ValueError, match="analytic.*history"):
         Rasterizer()(sample)
+
+
+def test_nan_history_is_an_error() -> None:
+    sample = _sample(_target_moving_x())
+    sample.history[0, 3, 1] = np.nan
+    with pytest.raises(ValueError, match="analytic.*NaN"):
+        Rasterizer()(sample)
+
+
+def test_empty_map_and_lone_target() -> None:
+    """No lanes, an all-false drivable mask, no neighbours: only the target is drawn."""
+    sample = _sample(_target_moving_x())
+    empty = Polylines.from_list([])
+    sample.map = LocalMap(
+        centerlines=empty,
+        left_boundaries=empty,
+        right_boundaries=empty,
+        turn_direction=np.zeros(0, np.int8),
+        is_intersection=np.zeros(0, bool),
+        has_traffic_control=np.zeros(0, bool),
+        drivable=np.zeros((10, 10), np.uint8),
+        drivable_transform=np.eye(3),
+    )
+    image = Rasterizer()(sample)
+    assert not image[:5].any() and not image[PAPER_LAYOUT.others_history].any()
+    assert image[PAPER_LAYOUT.target_history].reshape(20, -1).max(axis=1).min() == 255
