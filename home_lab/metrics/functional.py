@@ -30,7 +30,8 @@ MISS_THRESHOLD_M: float = 2.0
 
 
 class BestForecast(NamedTuple):
-    """The best-FDE forecast of each sample: (B,) FDE, ADE, and renormalised probability."""
+    """The best-FDE forecast of each sample: (B,) FDE and ADE (pred dtype), and its
+    renormalised probability (float64)."""
 
     fde: torch.Tensor
     ade: torch.Tensor
@@ -64,43 +65,45 @@ def check_inputs(
 
 
 def select_top_k(
-    pred: torch.Tensor, prob: torch.Tensor | None, k: int
+    prob: torch.Tensor | None, b: int, n: int, k: int, device: torch.device
 ) -> tuple[torch.Tensor, torch.Tensor]:
-    """Keep the k forecasts to score and their renormalised probabilities.
+    """Indices of the k forecasts to score and their renormalised probabilities.
 
     Args:
-        pred: (B, K, T, 2).
         prob: (B, K) or None.
+        b: batch size B.
+        n: number of forecasts K.
         k: number kept (at most K).
+        device: device of the result.
 
     Returns:
-        (B, k', T, 2) forecasts and (B, k') probabilities summing to 1, k' = min(k, K).
+        (B, k') int64 forecast indices and (B, k') float64 probabilities summing to 1,
+        k' = min(k, K).
     """
-    b, n = pred.shape[:2]
     kk = min(k, n)
     if prob is None:
-        return pred[:, :kk], pred.new_full((b, kk), 1.0 / kk)
+        order = torch.arange(kk, device=device).expand(b, -1)
+        return order, torch.full((b, kk), 1.0 / kk, dtype=torch.float64, device=device)
     order = torch.sort(prob, dim=1, descending=True, stable=True).indices[:, :kk]  # (B, k')
-    top = pred.gather(1, order[:, :, None, None].expand(-1, -1, *pred.shape[2:]))
-    p = prob.gather(1, order).to(pred.dtype)
+    p = prob.gather(1, order).to(torch.float64)
     total = p.sum(dim=1, keepdim=True)
     p = torch.where(total > 0, p / total.clamp_min(torch.finfo(p.dtype).tiny), 1.0 / kk)
-    return top, p
+    return order, p
 
 
 def best_forecast(
     pred: torch.Tensor, target: torch.Tensor, prob: torch.Tensor | None, k: int
 ) -> BestForecast:
     """Select (rule 1), then take the smallest-FDE forecast (rule 2) of every sample."""
-    top, p = select_top_k(pred, prob, k)
-    err = torch.linalg.vector_norm(top - target[:, None], dim=-1)  # (B, k', T)
-    fde = err[:, :, -1]
+    b, n, t, _ = pred.shape
+    order, p = select_top_k(prob, b, n, k, pred.device)
+    fde_all = torch.linalg.vector_norm(pred[:, :, -1] - target[:, None, -1], dim=-1)  # (B, K)
+    fde = fde_all.gather(1, order)  # (B, k')
     best = fde.argmin(dim=1, keepdim=True)  # first of equal minima
-    return BestForecast(
-        fde=fde.gather(1, best)[:, 0],
-        ade=err.mean(dim=-1).gather(1, best)[:, 0],
-        prob=p.gather(1, best)[:, 0],
-    )
+    chosen = order.gather(1, best)[:, 0]  # (B,) index into K
+    traj = pred[torch.arange(b, device=pred.device), chosen]  # (B, T, 2)
+    ade = torch.linalg.vector_norm(traj - target, dim=-1).mean(dim=-1)
+    return BestForecast(fde=fde.gather(1, best)[:, 0], ade=ade, prob=p.gather(1, best)[:, 0])
 
 
 def min_ade(
@@ -149,7 +152,7 @@ def p_min_ade(
     """(B,) minADE + min(-log p_best, -log min_prob)."""
     check_inputs(pred, target, prob, k, "p_min_ade")
     best = best_forecast(pred, target, prob, k)
-    return best.ade + _log_penalty(best.prob, min_prob, "p_min_ade")
+    return best.ade + _log_penalty(best.prob, min_prob, "p_min_ade").to(best.ade.dtype)
 
 
 def p_min_fde(
@@ -162,7 +165,7 @@ def p_min_fde(
     """(B,) minFDE + min(-log p_best, -log min_prob)."""
     check_inputs(pred, target, prob, k, "p_min_fde")
     best = best_forecast(pred, target, prob, k)
-    return best.fde + _log_penalty(best.prob, min_prob, "p_min_fde")
+    return best.fde + _log_penalty(best.prob, min_prob, "p_min_fde").to(best.fde.dtype)
 
 
 def brier_min_fde(
@@ -171,4 +174,4 @@ def brier_min_fde(
     """(B,) minFDE + (1 - p_best)^2."""
     check_inputs(pred, target, prob, k, "brier_min_fde")
     best = best_forecast(pred, target, prob, k)
-    return best.fde + (1.0 - best.prob) ** 2
+    return best.fde + ((1.0 - best.prob) ** 2).to(best.fde.dtype)
