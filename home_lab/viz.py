@@ -158,7 +158,11 @@ def load_sample(source: str, path: Path | None, map_dir: Path | None, seed: int)
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="python -m home_lab.viz", description=__doc__)
+    parser = argparse.ArgumentParser(
+        prog="python -m home_lab.viz",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     sub = parser.add_subparsers(dest="command", required=True)
     r = sub.add_parser("raster", help="draw the raster input of one sample")
     r.add_argument("--source", choices=["synthetic", "av2", "av1"], default="synthetic")

@@ -43,3 +43,13 @@ def test_cli_errors(tmp_path: Path) -> None:
         main(["raster", "--source", "av2", "--out", str(tmp_path / "a.png")])
     with pytest.raises(FileNotFoundError, match="nope.yaml"):
         main(["raster", "--config", str(tmp_path / "nope.yaml")])
+
+
+def test_cli_reads_argoverse1(tmp_path: Path) -> None:
+    pytest.importorskip("home_lab.data.argoverse1", reason="the Argoverse 1 reader")
+    fixture = Path(__file__).resolve().parents[1] / "fixtures" / "av1"
+    if not (fixture / "val" / "data" / "1.csv").is_file():
+        pytest.skip(f"the Argoverse 1 fixture is missing: {fixture}")
+    args = ["raster", "--source", "av1", "--path", str(fixture / "val" / "data" / "1.csv")]
+    args += ["--map-dir", str(fixture / "map_files"), "--out", str(tmp_path / "av1.png")]
+    assert mpimg.imread(main(args)).shape[:2] == (820, 1800)
