@@ -3,8 +3,10 @@
 Output dtype: uint8 (0..255), kept until the batch is on the model's device (the model divides
 by 255 there). Every channel is a coverage in [0, 1] for which 8 bits (1/255 steps) are ample:
 anti-aliasing needs a few levels, the hue encoding 1/255 per component; uint8 is 4x smaller
-than float32 (2 MiB, not 9 MiB, per 45 x 224 x 224 sample) in the cache, pinned host memory
-and the host-to-device copy, and half of float16, whose extra precision would carry nothing.
+than float32 (2.2 MB, not 9 MB, per 45 x 224 x 224 sample) in DataLoader queues, pinned host
+memory and the host-to-device copy, and half of float16, whose extra precision would carry
+nothing. Rasters are drawn on the fly from the cached samples (about 1.5 ms a sample on one
+core, ``bench/bench_raster.py``), so augmentation can change them every epoch.
 """
 
 from __future__ import annotations
