@@ -114,7 +114,7 @@ def build_grid_city(
     nodes: list[_Node] = []
     for iy in range(n):
         for ix in range(n):
-            xy = np.array([ix * spacing, iy * spacing]) + rng.uniform(-18, 18, 2)
+            xy = np.array([ix * spacing, iy * spacing]) + rng.uniform(-15, 15, 2)
             net.junction_control.append(bool(rng.random() < 0.3))
             nodes.append(_Node(xy, junction=len(net.junction_control) - 1))
     edges: list[tuple[int, int]] = []
@@ -151,7 +151,7 @@ def build_grid_city(
                 nodes[v].radius_m = max(nodes[v].radius_m, width + 4.0)
     for e, (a, b) in enumerate(edges):
         internal = nodes[a].junction >= 0 and nodes[b].junction >= 0
-        bulge = float(rng.uniform(-22, 22)) if internal and rng.random() < 0.4 else 0.0
+        bulge = float(rng.uniform(-12, 12)) if internal and rng.random() < 0.4 else 0.0
         _add_road(net, nodes, a, b, lanes_of[e], bulge, e)
     for node in nodes:
         if node.junction >= 0:

@@ -181,19 +181,18 @@ def junction_wait(st: SimState, tab: LaneTable) -> np.ndarray:
     holds = (inside >= 0) | (st.granted & (ej >= 0))
     rear = np.where(inside >= 0, st.s - st.veh_len / 2, -np.inf)
     asking = req & ~st.granted & (~ctrl | st.stopped)
-    who = np.nonzero(asking)
-    if len(who[0]) == 0:
+    ab, ai = np.nonzero(asking)
+    if len(ab) == 0:
         return req & ~st.granted
-    ok = ~_conflicting(tab, conn, who, holds[who[0]], rear)
+    ok = ~_conflicting(tab, conn, (ab, ai), holds[ab], rear)
     cand = np.zeros_like(req)
-    cand[who] = ok
-    who = np.nonzero(cand)
-    if len(who[0]):
-        b, i = who
+    cand[ab, ai] = ok
+    b, i = np.nonzero(cand)
+    if len(b):
         remi, remj = rem[b, i][:, None], rem[b]
         idx = np.arange(st.shape[1])[None]
         earlier = (remj < remi) | ((remj == remi) & (idx < i[:, None]))
-        beaten = _conflicting(tab, conn, who, cand[b] & earlier, rear)
+        beaten = _conflicting(tab, conn, (b, i), cand[b] & earlier, rear)
         st.granted[b[~beaten], i[~beaten]] = True
     return req & ~st.granted
 

@@ -118,7 +118,7 @@ def _curve_speed(points: np.ndarray) -> float:
         j = min(len(head) - 1, i + window)
         if j > i:
             best = max(best, abs(head[j] - head[i]) / max(cum[j + 1] - cum[i + 1], 1e-3))
-    return float(np.clip(np.sqrt(LATERAL_ACCEL / max(best, 1e-6)), 4.0, 40.0))
+    return float(np.clip(np.sqrt(LATERAL_ACCEL / max(best, 1e-6)), 2.5, 40.0))
 
 
 def _conflicts(points: list[np.ndarray], junction: np.ndarray, approach: np.ndarray) -> np.ndarray:

@@ -86,7 +86,7 @@ class OracleWriter:
         g.attrs["origin"] = np.asarray(origin, np.float64)
         g.attrs["city"] = city
         g.attrs["rollouts"] = futures.shape[0]
-        g.create_dataset("future", data=(futures - origin).astype(np.float16))
+        g.create_dataset("future", data=(futures - origin).astype(np.float16), track_times=False)
 
     def close(self) -> None:
         """Finish the file and move it into place."""

@@ -44,9 +44,11 @@ PULL_OVER_D_M: Final = -(LANE_WIDTH_M / 2 + 1.6)
 PARK_D_M: Final = -(LANE_WIDTH_M / 2 + SHOULDER_M + 3.0)
 SPEED_CHANGE_RATE: Final = 0.08  # per second
 PULL_DECEL: Final = 1.5
+#: Largest lateral acceleration of lane changes and pull-overs, m/s^2.
+LAT_ACCEL: Final = 0.6
 
 
-def decide(st: SimState, tab: LaneTable, u: np.ndarray) -> None:
+def decide(st: SimState, tab: LaneTable, u: np.ndarray, only: np.ndarray | None = None) -> None:
     """Choose the next lane of vehicles that reach their decision point (in place).
 
     A lane with one successor (or none) is decided on entry: there is nothing to choose.
@@ -55,9 +57,12 @@ def decide(st: SimState, tab: LaneTable, u: np.ndarray) -> None:
         st: state.
         tab: lane table.
         u: (B, V) uniforms in [0, 1).
+        only: (B, V) bool, restrict to these vehicles (None: all).
     """
     near = (tab.length[st.lane] - st.s < DECISION_M) | (tab.n_succ[st.lane] <= 1)
     need = st.active & (st.next == UNDECIDED) & near
+    if only is not None:
+        need &= only
     if not need.any():
         return
     k = (tab.succ_cum_w[st.lane] < u[..., None]).sum(-1)
@@ -152,7 +157,7 @@ def _advance(st: SimState, tab: LaneTable, u: np.ndarray) -> None:
         over = st.active & (st.s > tab.length[st.lane])
         if not over.any():
             return
-        decide(st, tab, u[..., TAPE["route2"]])
+        decide(st, tab, u[..., TAPE["route2"]], over)
         st.active &= ~(over & (st.next == EXIT))
         move = over & (st.next >= 0)
         st.s = np.where(move, st.s - tab.length[st.lane], st.s)
@@ -160,7 +165,7 @@ def _advance(st: SimState, tab: LaneTable, u: np.ndarray) -> None:
         st.next = np.where(move, UNDECIDED, st.next)
         st.granted &= ~move
         st.stopped &= ~move
-        decide(st, tab, u[..., TAPE["route2"]])
+        decide(st, tab, u[..., TAPE["route2"]], move)
 
 
 def step(st: SimState, tab: LaneTable, u: np.ndarray) -> None:
@@ -176,7 +181,8 @@ def step(st: SimState, tab: LaneTable, u: np.ndarray) -> None:
     _random_events(st, tab, u)
     _lane_changes(st, tab, u, gap, v_lead)
     lat_max = np.minimum(1.0, 0.12 * st.v + 0.02)
-    st.d_dot = np.clip((st.d_target - st.d) / 1.2, -lat_max, lat_max)
+    want = np.clip((st.d_target - st.d) / 1.2, -lat_max, lat_max)
+    st.d_dot = st.d_dot + np.clip(want - st.d_dot, -LAT_ACCEL * DT, LAT_ACCEL * DT)
     st.d = st.d + st.d_dot * DT
     v_new = np.maximum(st.v + acc * DT, 0.0)
     ds = np.where(st.active, 0.5 * (st.v + v_new) * DT, 0.0)

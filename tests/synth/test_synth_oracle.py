@@ -1,0 +1,135 @@
+"""The oracle: re-simulated futures, their storage, heatmaps, modes and scores."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+from home_lab.raster.geometry import Grid
+from home_lab.synth.oracle import OracleWriter, load_oracle, rollouts
+from home_lab.synth.oracle_eval import (
+    count_modes,
+    endpoint_heatmap,
+    greedy_cover,
+    multimodality_report,
+    oracle_metrics,
+    read_target_futures,
+)
+from home_lab.synth.state import SimState
+from home_lab.synth.world import SynthWorld
+
+
+def _points(tab: object, lane: int) -> np.ndarray:
+    start, n = tab.start[lane], tab.n_points[lane]  # type: ignore[attr-defined]
+    return tab.points[start : start + n]  # type: ignore[attr-defined]
+
+
+def _lone(lane: int, s: float, v: float) -> SimState:
+    """One vehicle (slot 0) with fixed driver parameters, no pulling over."""
+    st = SimState.empty(1, 1)
+    st.active[0, 0], st.lane[0, 0], st.s[0, 0], st.v[0, 0] = True, lane, s, v
+    st.v0[0, 0] = st.v0_base[0, 0] = 10.0
+    st.lc_rate[0, 0] = 0.05
+    return st
+
+
+def test_single_possible_future_is_one_mode(world: SynthWorld) -> None:
+    tab = world.table
+    ok = (tab.fork_ahead_m > 120) & (tab.length > 30) & (tab.left < 0) & (tab.right < 0)
+    ok &= ~tab.highway & (tab.inside_junction < 0) & (tab.end_junction < 0)
+    lane = int(np.flatnonzero(ok)[0])
+    fut = rollouts(tab, _lone(lane, 1.0, 8.0), 0, np.random.default_rng(0), 128)
+    assert fut.shape == (128, 30, 2)
+    ends = fut[:, -1]
+    assert count_modes(ends) == 1
+    assert np.linalg.norm(ends - ends.mean(0), axis=1).max() < 6.0  # only speed changes
+    assert np.ptp(np.linalg.norm(fut[:, 0] - fut[0, 0], axis=-1)) < 0.05  # 1st step: no choice
+
+
+def test_three_exit_junction_gives_three_modes(world: SynthWorld) -> None:
+    tab = world.table
+    approach = (tab.n_succ == 3) & (tab.end_junction >= 0) & (tab.left < 0) & (tab.right < 0)
+    approach &= ~tab.junction_control[tab.end_junction]
+    lane = int(np.flatnonzero(approach)[0])
+    st = _lone(lane, tab.length[lane] - 6.0, 6.0)
+    fut = rollouts(tab, st, 0, np.random.default_rng(1), 256)
+    ends = fut[:, -1]
+    assert count_modes(ends) == 3
+    # the three modes are the three exits, taken with the route-choice weights
+    exits = [np.concatenate([_points(tab, int(c)), _points(tab, int(tab.succ[c, 0]))])
+             for c in tab.succ[lane]]  # fmt: skip
+    taken = np.array(
+        [np.argmin([np.linalg.norm(x - e, axis=1).min() for x in exits]) for e in ends]
+    )
+    share = np.bincount(taken, minlength=3) / len(taken)
+    np.testing.assert_allclose(share, np.diff(np.r_[0.0, tab.succ_cum_w[lane]]), atol=0.08)
+
+
+def test_oracle_file_roundtrip(tmp_path: Path) -> None:
+    rng = np.random.default_rng(0)
+    fut = {"1": rng.normal(0, 20, (16, 30, 2)) + [3000.0, -200.0],
+           "2": rng.normal(0, 20, (8, 30, 2)) + [10.0, 5.0]}  # fmt: skip
+    w = OracleWriter(tmp_path / "oracle.h5", world_seed=0)
+    for k, v in fut.items():
+        w.add(k, "SYN", v[0, 0], v)
+        assert not (tmp_path / "oracle.h5").exists()  # only the temporary file so far
+    w.close()
+    assert not (tmp_path / "oracle.h5.tmp").exists()
+    got = load_oracle(tmp_path / "oracle.h5")
+    assert got.keys() == fut.keys()
+    for k in fut:
+        assert got[k].shape == fut[k].shape
+        np.testing.assert_allclose(got[k], fut[k], atol=0.05)  # float16 offsets (< 64 m)
+    with h5py.File(tmp_path / "bad.h5", "w") as f:
+        f.attrs["format"] = "other"
+    with pytest.raises(ValueError, match="bad.h5.*format"):
+        load_oracle(tmp_path / "bad.h5")
+    with pytest.raises(FileNotFoundError, match="missing.h5"):
+        load_oracle(tmp_path / "missing.h5")
+
+
+def test_heatmap_places_samples_on_the_grid() -> None:
+    """Endpoints 10 m ahead and 5 m left of a target heading north land at the right pixel."""
+    grid = Grid(64, 0.5)
+    origin = np.array([100.0, 200.0])
+    ends_city = np.array([[95.0, 210.0], [95.0, 210.0], [95.0, 210.0], [100.0, 1000.0]])
+    fut = np.repeat(ends_city[:, None], 30, axis=1)
+    heat = endpoint_heatmap(fut, origin, np.pi / 2, grid, sigma_px=0.0)
+    col, row = grid.pixel_index(np.array([10.0, 5.0]))
+    assert heat[row, col] == pytest.approx(0.75) and heat.sum() == pytest.approx(0.75)
+    smooth = endpoint_heatmap(fut, origin, np.pi / 2, grid, sigma_px=2.0)
+    assert smooth.sum() == pytest.approx(0.75, abs=1e-6) and smooth.argmax() == row * 64 + col
+
+
+def test_greedy_cover_and_modes_on_clusters() -> None:
+    rng = np.random.default_rng(0)
+    sizes, centres = [60, 30, 10], np.array([[0.0, 0.0], [20.0, 0.0], [0.0, 15.0]])
+    pts = np.concatenate(
+        [c + rng.normal(0, 0.3, (n, 2)) for n, c in zip(sizes, centres, strict=True)]
+    )
+    picks = greedy_cover(pts, 3)
+    for pick, c in zip(picks, centres, strict=True):  # largest cluster first
+        assert np.linalg.norm(pick - c) < 1.5
+    assert count_modes(pts) == 3
+    assert count_modes(np.concatenate([pts[:60], pts[:60] + [3.0, 0.0]])) == 1  # < 4 m apart
+    truth = {"a": np.tile([20.0, 0.0], (30, 1)), "b": np.tile([0.0, 15.0], (30, 1))}
+    fut = {k: np.repeat(pts[:, None], 30, axis=1) for k in truth}
+    m = oracle_metrics(fut, truth, ks=(1, 3))
+    assert m["MR_1"] == 1.0 and m["MR_3"] == 0.0 and m["multimodal_share"] == 1.0
+    assert m["expected_MR_1"] == pytest.approx(0.4) and m["expected_MR_3"] == pytest.approx(0.0)
+
+
+def test_generated_oracle_matches_the_split(dataset: Path) -> None:
+    oracle = load_oracle(dataset / "val" / "oracle.h5")
+    truth = read_target_futures(dataset / "val" / "data")
+    assert oracle.keys() == truth.keys()
+    for k, fut in oracle.items():
+        assert fut.shape == (32, 30, 2)
+        # the realised future is one draw of the same process: it starts where the rollouts do
+        assert np.linalg.norm(fut[:, 0] - truth[k][0], axis=-1).min() < 0.5
+    m = multimodality_report(dataset / "val")
+    assert 0.0 <= m["MR_6"] <= m["MR_1"] <= 1.0 and m["minFDE_6"] <= m["minFDE_1"]
+    assert not (dataset / "test_obs" / "oracle.h5").exists()

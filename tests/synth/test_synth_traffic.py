@@ -1,0 +1,152 @@
+"""Simulator physics: no overlaps, plausible accelerations and yaw rates, IDM, route choice."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from home_lab.synth.interactions import DECISION_M
+from home_lab.synth.spawn import spawn_world
+from home_lab.synth.state import N_TAPE, SimState
+from home_lab.synth.traffic import DT, poses, step
+from home_lab.synth.world import SynthWorld
+
+WIDTH_M = 1.8  # a car is ~1.8-1.9 m wide; boxes are checked at this width
+
+
+def _simulate(world: SynthWorld, n_worlds: int, steps: int, seed: int) -> dict[str, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    st = SimState.stack([spawn_world(world.table, i % 2, rng, 24)[0] for i in range(n_worlds)])
+    out: dict[str, list[np.ndarray]] = {k: [] for k in ("xy", "heading", "v", "active", "mode")}
+    for _ in range(steps):
+        xy, heading = poses(st, world.table)
+        for k, val in (("xy", xy), ("heading", heading), ("v", st.v), ("active", st.active),
+                       ("mode", st.mode)):  # fmt: skip
+            out[k].append(np.array(val, copy=True))
+        step(st, world.table, rng.random(st.shape + (N_TAPE,)))
+    res = {k: np.stack(v, axis=1) for k, v in out.items()}  # (B, T, V, ...)
+    res["veh_len"] = st.veh_len
+    return res
+
+
+@pytest.fixture(scope="module")
+def traffic(world: SynthWorld) -> dict[str, np.ndarray]:
+    res = _simulate(world, n_worlds=48, steps=130, seed=7)
+    return {k: (v[:, 30:] if v.ndim >= 3 else v) for k, v in res.items()}  # skip the warm-up
+
+
+def _corners(xy: np.ndarray, heading: np.ndarray, length: float) -> np.ndarray:
+    c, s = np.cos(heading), np.sin(heading)
+    u, n = np.array([c, s]), np.array([-s, c])
+    half = [u * length / 2, n * WIDTH_M / 2]
+    signs = ((1, 1), (1, -1), (-1, -1), (-1, 1))  # polygon order
+    return np.array([xy + a * half[0] + b * half[1] for a, b in signs])
+
+
+def _boxes_overlap(p: np.ndarray, q: np.ndarray) -> bool:
+    """Separating-axis test for two rectangles given as (4, 2) corners."""
+    for poly in (p, q):
+        for k in range(4):
+            edge = poly[(k + 1) % 4] - poly[k]
+            axis = np.array([-edge[1], edge[0]])
+            a, b = p @ axis, q @ axis
+            if a.max() < b.min() or b.max() < a.min():
+                return False
+    return True
+
+
+def test_no_two_vehicles_overlap(traffic: dict[str, np.ndarray]) -> None:
+    xy, heading, active = traffic["xy"], traffic["heading"], traffic["active"]
+    checked = 0
+    for b, t in zip(*np.nonzero(active.sum(-1) > 1), strict=True):
+        idx = np.flatnonzero(active[b, t])
+        p = xy[b, t, idx]
+        d = np.linalg.norm(p[:, None] - p[None], axis=-1)
+        for i, j in zip(*np.nonzero(np.triu(d < 6.0, 1)), strict=True):
+            vi, vj = idx[i], idx[j]
+            ci = _corners(p[i], heading[b, t, vi], traffic["veh_len"][b, vi])
+            cj = _corners(p[j], heading[b, t, vj], traffic["veh_len"][b, vj])
+            assert not _boxes_overlap(ci, cj), (b, t, vi, vj)
+            checked += 1
+    assert checked > 100  # vehicles do come close (queues, adjacent lanes)
+
+
+def test_accelerations_and_yaw_rates_are_plausible(traffic: dict[str, np.ndarray]) -> None:
+    v, active = traffic["v"], traffic["active"]
+    both = active[:, 1:] & active[:, :-1]
+    acc = np.diff(v, axis=1) / DT
+    assert acc[both].min() >= -8.0 - 1e-9 and acc[both].max() <= 2.2 + 1e-9
+    # yaw rate of the motion direction (what a reader of the tracks sees), over 0.2 s steps
+    xy = traffic["xy"]
+    d = xy[:, 2:] - xy[:, :-2]
+    course = np.unwrap(np.arctan2(d[..., 1], d[..., 0]), axis=1)
+    yaw = (course[:, 2:] - course[:, :-2]) / (2 * DT)
+    moving = active[:, 4:] & active[:, :-4] & (v[:, 2:-2] > 3.0)
+    assert np.percentile(np.abs(yaw[moving]), 99.9) < 1.0 and np.abs(yaw[moving]).max() < 1.5
+    assert 5.0 < v[active].mean() < 15.0  # m/s, urban-to-highway traffic
+    step_m = np.linalg.norm(np.diff(xy, axis=1), axis=-1)  # (B, T - 1, V)
+    mean_v = (v[:, 1:] + v[:, :-1]) / 2
+    along = both & (v[:, 1:] > 3.0)
+    # positions move by the integrated speed (lateral motion and polyline corners aside)
+    np.testing.assert_allclose(step_m[along] / DT, mean_v[along], atol=0.3)
+
+
+def _lone_vehicle(world: SynthWorld, lane: int, s: float, v: float) -> SimState:
+    st = SimState.empty(1, 2)
+    st.active[0, 0], st.lane[0, 0], st.s[0, 0], st.v[0, 0] = True, lane, s, v
+    st.v0[0, 0] = st.v0_base[0, 0] = 12.0
+    return st
+
+
+def _straight_lane(world: SynthWorld) -> int:
+    tab = world.table
+    ok = (tab.fork_ahead_m > 150) & (tab.length > 40) & (tab.v_curve >= 40) & (tab.left < 0)
+    ok &= (tab.right < 0) & ~tab.highway & (tab.inside_junction < 0)
+    return int(np.flatnonzero(ok)[0])
+
+
+def test_idm_free_road_and_stopped_leader(world: SynthWorld) -> None:
+    """IDM against the formula: free acceleration, then braking behind a standing car."""
+    tab = world.table
+    lane = _straight_lane(world)
+    st = _lone_vehicle(world, lane, 2.0, 6.0)
+    u = np.full((1, 2, N_TAPE), 0.999)  # no random events
+    step(st, tab, u)
+    a_free = 1.5 * (1 - (6.0 / 12.0) ** 4)  # a_max (1 - (v / v0)^4), defaults of SimState.empty
+    np.testing.assert_allclose(st.v[0, 0], 6.0 + a_free * DT, rtol=1e-9)
+    # a standing car 30 m ahead (bumper gap 30 - 4.6)
+    st = _lone_vehicle(world, lane, 2.0, 8.0)
+    st.active[0, 1], st.lane[0, 1], st.s[0, 1] = True, lane, 32.0
+    st.v0[0, 1] = 1e-6  # the leader never moves
+    v, gap = 8.0, 30.0 - 4.6
+    s_star = 2.0 + v * 1.5 + v * v / (2 * np.sqrt(1.5 * 2.0))
+    a = 1.5 * (1 - (v / 12.0) ** 4 - (s_star / gap) ** 2)
+    step(st, tab, u)
+    np.testing.assert_allclose(st.v[0, 0], v + a * DT, rtol=1e-9)
+    for _ in range(200):
+        step(st, tab, u)
+    assert st.v[0, 0] < 0.2 and 1.0 < st.s[0, 1] - st.s[0, 0] - 4.6 < 2.5  # stops ~ s0 behind
+
+
+def test_route_chosen_at_the_fork_with_the_table_weights(world: SynthWorld) -> None:
+    """Route choice happens only within DECISION_M of a fork, with the lane-table weights."""
+    tab = world.table
+    fork = np.flatnonzero((tab.n_succ == 3) & (tab.end_junction >= 0)
+                          & ~tab.junction_control[tab.end_junction])[0]  # fmt: skip
+    r = 600
+    st = _lone_vehicle(world, int(fork), tab.length[fork] - 25.0, 6.0).repeat(1)
+    st = SimState.stack([st] * r)
+    rng = np.random.default_rng(0)
+    decided_early = False
+    for _ in range(40):
+        rem = tab.length[st.lane[:, 0]] - st.s[:, 0]
+        on_fork = st.lane[:, 0] == fork
+        decided_early |= bool(((st.next[:, 0] >= 0) & on_fork & (rem > DECISION_M + 1.5)).any())
+        step(st, tab, rng.random((r, 2, N_TAPE)))
+    assert not decided_early
+    taken = st.lane[:, 0]
+    succ = tab.succ[fork]
+    probs = np.diff(np.r_[0.0, tab.succ_cum_w[fork]])
+    for lane, p in zip(succ, probs, strict=True):
+        share = np.mean(taken == lane) + np.mean(np.isin(taken, tab.succ[lane]))
+        assert abs(share - p) < 0.07, (lane, share, p)
