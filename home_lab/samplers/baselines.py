@@ -79,25 +79,30 @@ def nms_sample(
 
 
 def _lloyd_step(
-    mass: torch.Tensor, pos: torch.Tensor, centroids: torch.Tensor
+    mass: torch.Tensor, x: torch.Tensor, y: torch.Tensor, centroids: torch.Tensor
 ) -> tuple[torch.Tensor, torch.Tensor]:
-    """Weighted Lloyd step.
+    """Weighted Lloyd step on a pixel grid (distances built from rows and columns).
 
     Args:
-        mass: (B, P) float64 normalised pixel masses.
-        pos: (P, 2) float64 pixel centres (m).
+        mass: (B, H, W) float64 normalised pixel masses.
+        x: (W,) float64 pixel-centre x of each column (m).
+        y: (H,) float64 pixel-centre y of each row (m).
         centroids: (B, K, 2) float64.
 
     Returns:
-        new centroids (B, K, 2) and assignments (B, P) int64.
+        new centroids (B, K, 2) and assignments (B, H * W) int64 (nearest centroid, the
+        first of equal ones).
     """
     b, k, _ = centroids.shape
-    d2 = ((pos[None, :, None, :] - centroids[:, None, :, :]) ** 2).sum(-1)  # (B, P, K)
-    assign = d2.argmin(dim=-1)
-    weight = torch.zeros(b, k, dtype=mass.dtype, device=mass.device).scatter_add_(1, assign, mass)
-    acc = torch.zeros(b, k, 2, dtype=mass.dtype, device=mass.device)
-    acc.scatter_add_(1, assign[..., None].expand(-1, -1, 2), mass[..., None] * pos[None])
-    mean = acc / weight.clamp_min(1e-300)[..., None]
+    dx2 = (x[None, :, None] - centroids[:, None, :, 0]) ** 2  # (B, W, K)
+    dy2 = (y[None, :, None] - centroids[:, None, :, 1]) ** 2  # (B, H, K)
+    assign = (dx2[:, None] + dy2[:, :, None]).argmin(dim=-1).view(b, -1)  # (B, H * W)
+    flat = mass.reshape(b, -1)
+    zeros = torch.zeros(b, k, dtype=mass.dtype, device=mass.device)
+    weight = zeros.scatter_add(1, assign, flat)
+    sx = zeros.scatter_add(1, assign, (mass * x[None, None, :]).reshape(b, -1))
+    sy = zeros.scatter_add(1, assign, (mass * y[None, :, None]).reshape(b, -1))
+    mean = torch.stack([sx, sy], dim=-1) / weight.clamp_min(1e-300)[..., None]
     return torch.where(weight[..., None] > 0, mean, centroids), assign
 
 
@@ -126,15 +131,12 @@ def kmeans_sample(
         raise ValueError(f"kmeans_sample: iterations must be >= 0, got {iterations}")
     init = nms_sample(heatmap, k, resolution_m, radius_m).to(torch.float64)
     x, y = grid.pixel_centres_t(device=heatmap.device, dtype=torch.float64)
-    pos = torch.stack([x[None, :].expand(len(y), -1), y[:, None].expand(-1, len(x))], -1)
-    pos = pos.reshape(-1, 2)
     out = []
     for lo in range(0, heatmap.shape[0], KMEANS_CHUNK):
-        part = heatmap[lo : lo + KMEANS_CHUNK]
-        mass = normalised(part).reshape(part.shape[0], -1)
+        mass = normalised(heatmap[lo : lo + KMEANS_CHUNK])
         c, previous = init[lo : lo + KMEANS_CHUNK], None
         for _ in range(iterations):
-            new, assign = _lloyd_step(mass, pos, c)
+            new, assign = _lloyd_step(mass, x, y, c)
             c = keep_distinct(new, c)
             if previous is not None and bool((assign == previous).all()):
                 break
