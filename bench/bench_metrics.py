@@ -10,6 +10,7 @@ training. Best of ``--repeats`` runs (the machine may be shared).
 from __future__ import annotations
 
 import argparse
+import functools
 import math
 import time
 from collections.abc import Callable
@@ -68,7 +69,7 @@ def main() -> None:
     got = np.stack([f(pred[:sub], target[:sub], prob[:sub], 6).double().numpy() for f in FUNCS])
     agree = float(np.abs(got - want).max())
     for f in FUNCS:
-        rows.append((f.__name__, _best(lambda f=f: f(pred, target, prob, 6), args.repeats)))
+        rows.append((f.__name__, _best(functools.partial(f, pred, target, prob, 6), args.repeats)))
 
     def collection() -> None:
         coll = forecast_metrics((1, 6))

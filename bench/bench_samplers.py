@@ -52,30 +52,34 @@ def model_like_maps(n: int, seed: int = 0, device: str = "cpu") -> torch.Tensor:
     return maps.clamp(max=1.0).float().to(device)
 
 
-def _best(fn: Callable[[], object], repeats: int, cuda: bool = False) -> float:
-    """Best wall time (s) of ``repeats`` calls after one warm-up."""
+def _best(fn: Callable[[], object], repeats: int, cuda: bool = False) -> tuple[float, float]:
+    """Best wall time and best process CPU time (s) of ``repeats`` calls after a warm-up."""
     fn()
-    best = math.inf
+    wall = cpu = math.inf
     for _ in range(repeats):
         if cuda:
             torch.cuda.synchronize()
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         fn()
         if cuda:
             torch.cuda.synchronize()
-        best = min(best, time.perf_counter() - t0)
-    return best
+        wall = min(wall, time.perf_counter() - t0)
+        cpu = min(cpu, time.process_time() - c0)
+    return wall, cpu
 
 
-def _row(name: str, seconds: float, n: int, ref: float | None, note: str = "") -> str:
-    ms = 1e3 * seconds / n
-    ratio = f"{ref / seconds * n:8.1f}x" if ref is not None else "       -"
-    return f"{name:<34} {ms:10.3f} {n / seconds:10.1f} {ratio}  {note}"
+def _row(
+    name: str, t: tuple[float, float], n: int, ref: tuple[float, float] | None, note: str = ""
+) -> str:
+    wall, cpu = t[0] / n, t[1] / n
+    ratio = f"{ref[0] / wall:8.1f}x" if ref is not None else "       -"
+    return f"{name:<34} {1e3 * wall:9.3f} {1e3 * cpu:9.3f} {1 / wall:9.1f} {ratio}  {note}"
 
 
 def _cpu_table(maps: torch.Tensor, literal_maps: int, repeats: int) -> list[str]:
     few = maps[:literal_maps]
-    t_lit = _best(lambda: mr_sample_literal(few, K, RES), 1) / literal_maps
+    wall, cpu = _best(lambda: mr_sample_literal(few, K, RES), 1)
+    t_lit = (wall / literal_maps, cpu / literal_maps)
     same = bool((mr_sample(few, K, RES) == mr_sample_literal(few, K, RES)).all())
     n = maps.shape[0]
     t_mr = _best(lambda: mr_sample(maps, K, RES), repeats)
@@ -85,7 +89,13 @@ def _cpu_table(maps: torch.Tensor, literal_maps: int, repeats: int) -> list[str]
     rows = [
         _row("MR literal (baseline)", t_lit, 1, None, f"on {literal_maps} maps"),
         _row("MR (ours)", t_mr, n, t_lit, f"same picks as literal: {same}"),
-        _row("FDE L=0..7, one pass (incl. MR)", t_fde, n, t_lit, f"{t_fde / t_mr:.2f} x MR time"),
+        _row(
+            "FDE L=0..7, one pass (incl. MR)",
+            t_fde,
+            n,
+            t_lit,
+            f"{t_fde[0] / t_mr[0]:.2f} x MR time",
+        ),
         _row("NMS", _best(lambda: nms_sample(half, K, RES), repeats), half.shape[0], t_lit),
         _row(
             "KMeans (10 it.)", _best(lambda: kmeans_sample(half, K, RES), 1), half.shape[0], t_lit
@@ -104,14 +114,15 @@ def _cpu_table(maps: torch.Tensor, literal_maps: int, repeats: int) -> list[str]
 def _gpu_table(n: int, repeats: int) -> list[str]:
     maps = model_like_maps(n, seed=2, device="cuda")
     few = maps[:16]
-    t_lit = _best(lambda: mr_sample_literal(few, K, RES), repeats, cuda=True) / few.shape[0]
+    wall, cpu = _best(lambda: mr_sample_literal(few, K, RES), repeats, True)
+    t_lit = (wall / few.shape[0], cpu / few.shape[0])
     same = bool((mr_sample(few, K, RES) == mr_sample_literal(few, K, RES)).all())
     t_mr = _best(lambda: mr_sample(maps, K, RES), repeats, cuda=True)
     t_fde = _best(lambda: fde_trace(maps, K, RES, 7), repeats, cuda=True)
     return [
         _row("GPU MR literal (baseline)", t_lit, 1, None, "batch 16"),
         _row("GPU MR (ours)", t_mr, n, t_lit, f"batch {n}, same picks: {same}"),
-        _row("GPU FDE L=0..7 (incl. MR)", t_fde, n, t_lit, f"{t_fde / t_mr:.2f} x MR time"),
+        _row("GPU FDE L=0..7 (incl. MR)", t_fde, n, t_lit, f"{t_fde[0] / t_mr[0]:.2f} x MR time"),
     ]
 
 
@@ -124,7 +135,10 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(1)
     maps = model_like_maps(args.maps)
-    header = f"{'sampler (K=6, 288 px at 0.5 m)':<34} {'ms/map':>10} {'maps/s':>10} {'vs lit.':>9}"
+    header = (
+        f"{'sampler (K=6, 288 px at 0.5 m)':<34} {'ms/map':>9} {'cpu ms':>9} {'maps/s':>9}"
+        f" {'vs lit.':>9}"
+    )
     print("one CPU core (torch.set_num_threads(1)), model-like maps unless noted")
     print(header)
     print("\n".join(_cpu_table(maps, args.literal_maps, args.repeats)))
