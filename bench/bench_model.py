@@ -5,8 +5,13 @@ random rasters and histories. Each case runs in its own process so that its peak
 memory (``ru_maxrss``, CPU) or peak CUDA allocation can be read alone. The baseline, measured
 in the same run, is a single 3x3 conv (45 -> 64 channels) with the same input and batch.
 
+``--pipeline`` instead trains the CPU preset on a small generated synthetic world (HOME-Synth,
+cached and rasterised by the real data layer) and compares it with the same steps on
+pre-built batches (the baseline of that mode).
+
     python -m bench.bench_model [--preset paper|cpu] [--batch 2] [--steps 2] [--device cpu]
     python -m bench.bench_model --device cuda --batch 32 --steps 20 --channels-last
+    python -m bench.bench_model --pipeline [--batch 16] [--workers 0 1]
 """
 
 from __future__ import annotations
@@ -14,7 +19,9 @@ from __future__ import annotations
 import argparse
 import multiprocessing as mp
 import resource
+import statistics
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import partial
 
@@ -121,6 +128,34 @@ def run_isolated(case: Case) -> dict[str, float]:
     return result
 
 
+def pipeline(batch: int, steps: int, workers: list[int], rounds: int = 3) -> None:
+    """CPU preset: samples/s with the full data pipeline vs pre-built batches, same run.
+
+    The cases are interleaved over ``rounds`` rounds and the median is reported (the machine
+    may be shared). Pipeline share of a serial step: ``t_data / (t_data + t_prebuilt)`` with
+    t_data the DataLoader alone; the full-pipeline rows time both together (noisier).
+    """
+    from bench._model_pipeline import PipelineBench  # local: only this mode needs the data layer
+
+    bench = PipelineBench(batch, steps)
+    cases: dict[str, Callable[[], float]] = {"baseline: pre-built batches": bench.prebuilt}
+    for w in workers:
+        cases[f"data loading only, {w} workers"] = partial(bench.data_only, w)
+        cases[f"full pipeline, {w} workers"] = partial(bench.loader, w)
+    times: dict[str, list[float]] = {name: [] for name in cases}
+    for _ in range(rounds):
+        for name, fn in cases.items():
+            times[name].append(fn())
+    med = {name: statistics.median(t) for name, t in times.items()}
+    base = med["baseline: pre-built batches"]
+    print(f"CPU preset, batch={batch}, {steps} steps x {rounds} rounds (median), threads="
+          f"{torch.get_num_threads()}")  # fmt: skip
+    print(f"{'case':34s} {'samples/s':>10s} {'ms/step':>9s} {'pipeline share':>15s}")
+    for name, t in med.items():
+        share = f"{100 * t / (t + base):14.1f}%" if name.startswith("data") else ""
+        print(f"{name:34s} {batch / t:10.1f} {1e3 * t:9.1f} {share}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--preset", choices=sorted(PRESETS), default="paper")
@@ -129,7 +164,13 @@ def main() -> None:
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--channels-last", action="store_true")
     ap.add_argument("--no-bf16", action="store_true", help="skip the bf16 autocast case")
+    ap.add_argument("--pipeline", action="store_true", help="data pipeline vs pre-built")
+    ap.add_argument("--workers", type=int, nargs="+", default=[0])
+    ap.add_argument("--rounds", type=int, default=3)
     args = ap.parse_args()
+    if args.pipeline:
+        pipeline(args.batch, args.steps, args.workers, args.rounds)
+        return
 
     def make(name: str, model: str, bf16: bool) -> Case:
         return Case(
