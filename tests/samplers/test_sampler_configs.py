@@ -23,8 +23,12 @@ CONF = Path(__file__).resolve().parents[2] / "conf" / "sampler"
 
 @pytest.mark.parametrize("name", ["nms", "kmeans", "mr", "fde", "all"])
 def test_config_instantiates_and_samples(name: str, multimodal: torch.Tensor) -> None:
-    cfg = OmegaConf.load(CONF / f"{name}.yaml")
+    # the group may interpolate the output resolution from the raster group: give it one
+    root = OmegaConf.create({"raster": {"resolution_m": 0.5}})
+    root.sampler = OmegaConf.load(CONF / f"{name}.yaml")
+    cfg = root.sampler
     assert cfg.k == 6 and cfg.resolution_m == 0.5
+    assert cfg._target_.startswith("home_lab.samplers.samplers.")
     sampler = instantiate(cfg)
     out = sampler(multimodal[:3])
     trace = fde_trace(multimodal[:3], 6, 0.5, 7)
