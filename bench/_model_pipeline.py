@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import shutil
 import tempfile
 import time
 from functools import partial
@@ -49,6 +50,10 @@ class PipelineBench:
         ).train()
         self.opt = torch.optim.Adam(self.model.parameters(), lr=1e-3)
         self.grid = self.model.output_grid(1.0)
+
+    def close(self) -> None:
+        """Delete the generated world and its cache."""
+        shutil.rmtree(self.tmp, ignore_errors=True)
 
     def step(self, b: Batch) -> None:
         out = self.model(b.raster, b.history, b.agent_mask)

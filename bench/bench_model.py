@@ -143,9 +143,12 @@ def pipeline(batch: int, steps: int, workers: list[int], rounds: int = 3) -> Non
         cases[f"data loading only, {w} workers"] = partial(bench.data_only, w)
         cases[f"full pipeline, {w} workers"] = partial(bench.loader, w)
     times: dict[str, list[float]] = {name: [] for name in cases}
-    for _ in range(rounds):
-        for name, fn in cases.items():
-            times[name].append(fn())
+    try:
+        for _ in range(rounds):
+            for name, fn in cases.items():
+                times[name].append(fn())
+    finally:
+        bench.close()
     med = {name: statistics.median(t) for name, t in times.items()}
     base = med["baseline: pre-built batches"]
     print(f"CPU preset, batch={batch}, {steps} steps x {rounds} rounds (median), threads="

@@ -35,7 +35,7 @@ from home_lab.models.completion import TrajectoryCompletion
 from home_lab.models.heads import HeadOutput
 from home_lab.models.home import HomeModel
 from home_lab.raster.geometry import Grid
-from home_lab.samplers import Sampler
+from home_lab.samplers import Sampler, endpoint_probabilities
 from home_lab.types import Batch
 
 OptimizerFactory = Callable[[Iterable[nn.Parameter]], torch.optim.Optimizer]
@@ -153,18 +153,52 @@ class HomeLitModule(L.LightningModule):
         wta, cls = regression_losses(out.endpoints, out.mode_logits, end, ok, self.temperature_m)
         return wta + self.classification_weight * cls, {"wta_l1": wta, "classification": cls}
 
-    def predict_endpoints(self, batch: Batch) -> tuple[torch.Tensor, torch.Tensor | None]:
-        """Endpoints (B, K, 2) metres and their probabilities (B, K) (None: ordered picks)."""
+    def _endpoints(
+        self, batch: Batch
+    ) -> tuple[torch.Tensor, torch.Tensor | None, torch.Tensor | None]:
+        """Endpoints (B, K, 2), their probabilities (B, K) or None, the heatmap (B, H, W)."""
         if isinstance(self.model, ConstantVelocityForecaster):
             traj, prob = self.model(batch.history, batch.agent_mask)
-            return traj[:, :, -1], prob
+            return traj[:, :, -1], prob, None
         out = self(batch)
         if out.heatmap_logits is None:
             assert out.endpoints is not None
-            return out.endpoints, out.mode_probabilities
+            return out.endpoints, out.mode_probabilities, None
         assert self.sampler is not None
-        picks = self.sampler(out.heatmap.float())
-        return picks["mr"] if "mr" in picks else next(iter(picks.values())), None
+        heatmap = out.heatmap.float()
+        picks = self.sampler(heatmap)
+        return picks["mr"] if "mr" in picks else next(iter(picks.values())), None, heatmap
+
+    def predict_endpoints(self, batch: Batch) -> tuple[torch.Tensor, torch.Tensor | None]:
+        """Endpoints (B, K, 2) metres and their probabilities (B, K) (None: ordered picks)."""
+        endpoints, prob, _ = self._endpoints(batch)
+        return endpoints, prob
+
+    def forecast(
+        self,
+        batch: Batch,
+        completion: TrajectoryCompletion | None = None,
+        probability_radius_m: float = 2.0,
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """K full trajectories (B, K, T_f, 2) metres and their probabilities (B, K).
+
+        Heatmap heads: the sampler's endpoints completed by ``completion``, each weighted by
+        the heatmap mass within ``probability_radius_m`` of its endpoint (normalised over K).
+        Regression: its endpoints completed, with the mode probabilities. Constant velocity:
+        its own trajectories (``completion`` unused).
+        """
+        if isinstance(self.model, ConstantVelocityForecaster):
+            return self.model(batch.history, batch.agent_mask)
+        if completion is None:
+            raise ValueError("forecast: this model predicts endpoints; pass a completion model")
+        endpoints, prob, heatmap = self._endpoints(batch)
+        traj = completion(batch.history[:, 0], endpoints.float())
+        if heatmap is not None:
+            prob = endpoint_probabilities(
+                heatmap, endpoints, self.output_resolution_m, probability_radius_m
+            ).prob
+        assert prob is not None
+        return traj, prob
 
     # --- Lightning hooks ----------------------------------------------------------------
 

@@ -146,6 +146,21 @@ def test_metrics_match_numpy_on_one_batch() -> None:
     assert res["val/MR_6"] == pytest.approx((d.min(1) > 2.0).mean())
 
 
+@pytest.mark.parametrize("head", ["heatmap", "regression"])
+def test_forecast_completes_sampled_endpoints(head: str) -> None:
+    module = lit(tiny_home(head)).eval()
+    completion = TrajectoryCompletion(history_steps=T_H, future_steps=T_F, pin_endpoint=True)
+    batch = toy_batch(7)
+    with torch.no_grad():
+        ends, _ = module.predict_endpoints(batch)
+        traj, prob = module.forecast(batch, completion)
+    assert traj.shape == (8, 6, T_F, 2) and prob.shape == (8, 6)
+    torch.testing.assert_close(traj[:, :, -1], ends.float())  # one trajectory per endpoint
+    torch.testing.assert_close(prob.sum(1), torch.ones(8))
+    cv = HomeLitModule(ConstantVelocityForecaster(T_F)).forecast(batch)
+    np.testing.assert_allclose(cv[0][:, 0, -1].numpy(), [[4.0, 0.0]] * 8, atol=1e-5)
+
+
 def test_resume_continues_exactly(tmp_path: Path) -> None:
     straight = lit(tiny_home())
     trainer(3).fit(straight, loader(3, 0))
