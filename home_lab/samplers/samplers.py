@@ -22,6 +22,7 @@ class Sampler(Protocol):
     """What the LightningModule and the evaluator call."""
 
     k: int
+    resolution_m: float
 
     def __call__(self, heatmap: torch.Tensor) -> dict[str, torch.Tensor]:
         """(B, H, W) heatmap -> {label: (B, K, 2) metres}."""
@@ -141,7 +142,7 @@ class AllSamplers:
         self.fde = FDESampler(k, resolution_m, max_iterations, radius_m, upsample, neighbourhood_m)
         self.nms = NMSSampler(k, resolution_m, radius_m)
         self.kmeans = KMeansSampler(k, resolution_m, kmeans_iterations, radius_m)
-        self.k = k
+        self.k, self.resolution_m = k, resolution_m
 
     def __call__(self, heatmap: torch.Tensor) -> dict[str, torch.Tensor]:
         f = self.fde

@@ -30,6 +30,7 @@ def test_config_instantiates_and_samples(name: str, multimodal: torch.Tensor) ->
     assert cfg.k == 6 and cfg.resolution_m == 0.5
     assert cfg._target_.startswith("home_lab.samplers.samplers.")
     sampler = instantiate(cfg)
+    assert sampler.k == 6 and sampler.resolution_m == 0.5
     out = sampler(multimodal[:3])
     trace = fde_trace(multimodal[:3], 6, 0.5, 7)
     expected = {
