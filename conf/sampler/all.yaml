@@ -1,7 +1,7 @@
 # Every sampler on the same heatmaps: nms, kmeans, mr and fde_L0..fde_L7 (one FDE pass).
 _target_: home_lab.samplers.samplers.AllSamplers
 k: 6
-resolution_m: 0.5
+resolution_m: ${raster.resolution_m}
 max_iterations: 7
 radius_m: 1.8
 upsample: 2

@@ -2,7 +2,7 @@
 # leaderboard: 4).
 _target_: home_lab.samplers.samplers.FDESampler
 k: 6
-resolution_m: 0.5
+resolution_m: ${raster.resolution_m}
 iterations: 6
 radius_m: 1.8
 upsample: 2

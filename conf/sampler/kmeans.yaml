@@ -1,6 +1,6 @@
 # Probability-weighted KMeans over the pixel centres, from the NMS points (Table III baseline).
 _target_: home_lab.samplers.samplers.KMeansSampler
 k: 6
-resolution_m: 0.5
+resolution_m: ${raster.resolution_m}
 iterations: 10
 radius_m: 1.8

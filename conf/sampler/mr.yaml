@@ -1,6 +1,6 @@
 # The paper's MR sampler (Algorithm 1): greedy disk-mass maximisation at 0.25 m/px.
 _target_: home_lab.samplers.samplers.MRSampler
 k: 6
-resolution_m: 0.5
+resolution_m: ${raster.resolution_m}
 radius_m: 1.8
 upsample: 2

@@ -1,0 +1,14 @@
+# Weights & Biases. Offline unless you name a project and set WANDB_MODE=online (or log in):
+#   python -m home_lab.train logger=wandb logger.wandb.project=home-lab logger.wandb.offline=false
+wandb:
+  _target_: lightning.pytorch.loggers.WandbLogger
+  save_dir: ${run_dir}
+  project: home-lab
+  name: ${oc.select:experiment_name,null}
+  offline: true
+  log_model: false
+csv:
+  _target_: lightning.pytorch.loggers.CSVLogger
+  save_dir: ${run_dir}
+  name: logs
+  version: ""

@@ -1,0 +1,11 @@
+# Single-process CPU training (the default; the demo and tests use it).
+_target_: lightning.Trainer
+accelerator: cpu
+devices: 1
+precision: 32-true
+max_epochs: 16
+log_every_n_steps: 10
+num_sanity_val_steps: 0
+gradient_clip_val: null
+deterministic: false
+default_root_dir: ${run_dir}

@@ -1,0 +1,10 @@
+# One GPU, bf16 autocast; the model is put in channels_last memory format (train.channels_last).
+_target_: lightning.Trainer
+accelerator: gpu
+devices: 1
+precision: bf16-mixed
+benchmark: true
+max_epochs: 16
+log_every_n_steps: 50
+num_sanity_val_steps: 0
+default_root_dir: ${run_dir}

@@ -1,0 +1,82 @@
+"""Train a HOME-lab model: ``python -m home_lab.train [group=option ...] [key=value ...]``.
+
+Composes ``conf/config.yaml``, instantiates the datamodule, the LightningModule (with its
+model, sampler, optimiser and scheduler), callbacks, loggers and trainer, fits, and writes in
+the run directory: ``config.yaml`` (resolved), ``checkpoints/`` (best by val MR_6 and last),
+logs, and ``metrics.json`` (validation metrics of the best checkpoint).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+import hydra
+import lightning as L
+from hydra.core.hydra_config import HydraConfig
+from hydra.utils import instantiate
+from omegaconf import DictConfig, OmegaConf
+
+
+def write_json(path: Path, obj: Any) -> None:
+    """Write JSON atomically (temporary name, then rename)."""
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(obj, indent=2, sort_keys=True))
+    os.replace(tmp, path)
+
+
+def build(cfg: DictConfig) -> tuple[L.LightningDataModule, L.LightningModule, L.Trainer]:
+    """Instantiate datamodule, module and trainer from a composed config."""
+    datamodule = instantiate(cfg.datamodule, rasterizer=instantiate(cfg.raster))
+    module = instantiate(cfg.module)
+    callbacks = [instantiate(c) for c in (cfg.get("callbacks") or {}).values()]
+    loggers = [instantiate(c) for c in (cfg.get("logger") or {}).values()]
+    trainer = instantiate(cfg.trainer, callbacks=callbacks, logger=loggers or False)
+    return datamodule, module, trainer
+
+
+def scalar_metrics(metrics: dict[str, Any]) -> dict[str, float]:
+    return {k: float(v) for k, v in metrics.items()}
+
+
+def train(cfg: DictConfig, overrides: list[str] | None = None) -> dict[str, Any]:
+    """Fit and validate; returns what goes into ``metrics.json``.
+
+    Args:
+        cfg: the composed config.
+        overrides: the command-line overrides that made it (recorded in metrics.json).
+    """
+    L.seed_everything(cfg.seed, workers=True)
+    run_dir = Path(cfg.run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    datamodule, module, trainer = build(cfg)
+    if trainer.is_global_zero:
+        (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
+    trainable = any(p.requires_grad for p in module.parameters())
+    if trainable:
+        trainer.fit(module, datamodule=datamodule, ckpt_path=cfg.ckpt_path)
+    best = getattr(trainer.checkpoint_callback, "best_model_path", "") if trainable else ""
+    results = trainer.validate(module, datamodule=datamodule, ckpt_path=best or None)
+    out = {
+        "val": scalar_metrics(results[0]) if results else {},
+        "best_checkpoint": best,
+        "epochs": trainer.current_epoch,
+        "global_step": trainer.global_step,
+        "seed": cfg.seed,
+        "overrides": list(overrides or []),
+    }
+    if trainer.is_global_zero:
+        write_json(run_dir / "metrics.json", out)
+    return out
+
+
+@hydra.main(version_base="1.3", config_path="../conf", config_name="config")
+def main(cfg: DictConfig) -> float | None:
+    out = train(cfg, list(HydraConfig.get().overrides.task))
+    return out["val"].get("val/MR_6")  # the value a Hydra sweeper would minimise
+
+
+if __name__ == "__main__":
+    main()
