@@ -230,12 +230,17 @@ class AgentSample:
         rot32 = rot.astype(np.float32)
         history = np.where(self.history_valid[..., None], self.history @ rot32.T, 0.0)
         future = None if self.future is None else (self.future @ rot32.T).astype(np.float32)
+        extra = dict(self.extra)
+        if "history_heading" in extra:  # (A, T_h) headings relative to the frame turn with it
+            turned = np.angle(np.exp(1j * (extra["history_heading"] + angle)))
+            extra["history_heading"] = np.where(self.history_valid, turned, 0.0).astype(np.float32)
         return replace(
             self,
             heading=self.heading - angle,
             history=history.astype(np.float32),
             future=future,
             map=self.map.transformed(rot, zero),
+            extra=extra,
         )
 
 

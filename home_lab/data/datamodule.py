@@ -4,13 +4,21 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import cv2
 import lightning as L
+import torch
 from torch.utils.data import DataLoader
 
 from home_lab.data.dataset import Augmentation, CachedSampleDataset, collate
 from home_lab.data.preprocess import OnError, SampleOptions, cache_dir_for, preprocess_split
 from home_lab.data.sources import SequenceSource
 from home_lab.raster.rasterizer import Rasterizer
+
+
+def _single_threaded_worker(worker_id: int) -> None:
+    """One OpenCV / torch thread per DataLoader worker: workers are the parallelism."""
+    cv2.setNumThreads(1)
+    torch.set_num_threads(1)
 
 
 class HomeDataModule(L.LightningDataModule):
@@ -104,6 +112,7 @@ class HomeDataModule(L.LightningDataModule):
             num_workers=self.num_workers,
             collate_fn=collate,
             persistent_workers=self.num_workers > 0,
+            worker_init_fn=_single_threaded_worker,
             pin_memory=False,
         )
 

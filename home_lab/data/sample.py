@@ -80,6 +80,12 @@ def build_sample(
     history_valid = obs_valid[rows]
     history[~history_valid] = 0.0
     t0 = scene.timestamps[t_h - 1]
+    extra: dict[str, np.ndarray] = {}
+    if scene.headings is not None:  # measured headings (AV2): the rasterizer draws boxes with them
+        rel = scene.headings[rows, :t_h] - heading
+        extra["history_heading"] = np.where(history_valid, np.angle(np.exp(1j * rel)), 0.0).astype(
+            np.float32
+        )
     future = future_valid = None
     if scene.num_future > 0:
         fut_valid = scene.valid[ti, t_h:]
@@ -99,4 +105,5 @@ def build_sample(
         map=scene.map.local_map(origin, heading, map_radius_m),
         future=future,
         future_valid=future_valid,
+        extra=extra,
     )
