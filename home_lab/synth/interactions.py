@@ -1,7 +1,7 @@
 """Vehicle-vehicle interactions, vectorised over (B, V, V) pairs of each world.
 
-* :func:`leaders`: the nearest vehicle ahead of each vehicle along its path (current lane, the
-  chosen next lane, the one after it), including vehicles that are still half in this lane
+* :func:`leaders_pairwise`: the nearest vehicle ahead of each vehicle along its path (current
+  lane, the chosen next lane, the one after it), including vehicles that are still half in this lane
   during a lane change, vehicles that just took a sibling branch of a fork, and the other side
   of a merge (zipper order by distance to the merge point).
 * :func:`junction_wait`: who may enter a junction. A junction serves one approach at a time:
@@ -50,9 +50,10 @@ def occupancy(st: SimState, tab: LaneTable) -> tuple[np.ndarray, np.ndarray]:
     return occ, ghost
 
 
-def leaders(st: SimState, tab: LaneTable) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Nearest leader of every vehicle.
+def leaders_pairwise(st: SimState, tab: LaneTable) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Nearest leader of every vehicle, by comparing every pair of vehicles of a world.
 
+    The reference for :func:`home_lab.synth.leaders.leaders` (same result, O(V^2) per world).
     Pair terms that no vehicle of the batch can need (no lane-change ghosts, nobody near a
     fork or a merge) are skipped; the result is the same.
 
@@ -106,7 +107,7 @@ def leaders(st: SimState, tab: LaneTable) -> tuple[np.ndarray, np.ndarray, np.nd
         remj = rem[:, None, :].astype(np.float32)
         idx = np.arange(v)
         earlier = (remj < remi) | ((remj == remi) & (idx[None, None, :] < idx[None, :, None]))
-        nm_i = np.where(merging, st.next, _NONE_I)[:, :, None]
+        nm_i = np.where(nxt_ok, st.next, _NONE_I)[:, :, None]  # any vehicle behind sees them
         nm_j = np.where(merging, st.next, _NONE_J)[:, None, :]
         same_next = (nm_j == nm_i) & (lane_j != st.lane[:, :, None])
         g = np.minimum(g, np.where(same_next & earlier, remi - remj, inf))

@@ -24,7 +24,7 @@ import numpy as np
 
 from home_lab.synth.lane_table import LaneTable
 from home_lab.synth.state import N_TAPE, SimState
-from home_lab.synth.traffic import poses, step
+from home_lab.synth.traffic import step
 from home_lab.types import AV1_FUTURE_STEPS
 
 ORACLE_FORMAT: Final = "home_lab.synth.oracle/1"
@@ -63,8 +63,7 @@ def rollouts(
     out = np.zeros((num_rollouts, num_steps, 2))
     for k in range(num_steps):
         step(st, tab, tape[k])
-        xy, _ = poses(st, tab)
-        out[:, k] = xy[:, t]
+        out[:, k], _ = tab.pose(st.lane[:, t], st.s[:, t], st.d[:, t])
     return out
 
 

@@ -10,8 +10,8 @@ from typing import Final
 
 import numpy as np
 
-from home_lab.synth.interactions import leaders
 from home_lab.synth.lane_table import LaneTable
+from home_lab.synth.leaders import leaders
 from home_lab.synth.state import SimState
 from home_lab.synth.traffic import decide
 

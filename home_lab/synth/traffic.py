@@ -23,9 +23,9 @@ from home_lab.synth.interactions import (
     REQUEST_M,
     junction_wait,
     lane_change_safe,
-    leaders,
 )
 from home_lab.synth.lane_table import LaneTable
+from home_lab.synth.leaders import leaders
 from home_lab.synth.roads import LANE_WIDTH_M, SHOULDER_M
 from home_lab.synth.state import (
     EXIT,

@@ -150,3 +150,23 @@ def test_route_chosen_at_the_fork_with_the_table_weights(world: SynthWorld) -> N
     for lane, p in zip(succ, probs, strict=True):
         share = np.mean(taken == lane) + np.mean(np.isin(taken, tab.succ[lane]))
         assert abs(share - p) < 0.07, (lane, share, p)
+
+
+def test_sorted_leaders_match_the_pairwise_reference(world: SynthWorld) -> None:
+    """The O(N log N) leader search agrees with comparing every pair of vehicles."""
+    from home_lab.synth.interactions import leaders_pairwise
+    from home_lab.synth.leaders import leaders
+
+    rng = np.random.default_rng(3)
+    st = SimState.stack([spawn_world(world.table, i % 2, rng, 24)[0] for i in range(32)])
+    n = same = 0
+    for _ in range(60):
+        g1, _, _ = leaders(st, world.table)
+        g2, _, _ = leaders_pairwise(st, world.table)
+        a = st.active
+        eq = (np.isclose(g1, g2, atol=1e-3) | (np.isinf(g1) & np.isinf(g2))) & a
+        n, same = n + a.sum(), same + eq.sum()
+        # where they differ, the sorted search found a nearer vehicle (e.g. merging two lanes on)
+        assert (g1[a] <= g2[a] + 0.5).all()
+        step(st, world.table, rng.random(st.shape + (N_TAPE,)))
+    assert same / n > 0.95
