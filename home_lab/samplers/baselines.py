@@ -30,6 +30,7 @@ from home_lab.samplers.windows import (
     heatmap_grid,
     keep_distinct,
     normalised,
+    result_dtype,
     window_index,
 )
 
@@ -49,9 +50,12 @@ def nms_sample(
         radius_m: suppression radius (m): pixels closer than this to a kept one are dropped.
 
     Returns:
-        (B, K, 2) pixel centres in metres, in decreasing value, heatmap dtype.
+        (B, K, 2) pixel centres in metres, in decreasing value; float32 (float64 for a
+        float64 heatmap).
     """
     grid = heatmap_grid(heatmap, resolution_m, k, "nms_sample")
+    if heatmap.shape[0] == 0:
+        return torch.zeros(0, k, 2, dtype=result_dtype(heatmap), device=heatmap.device)
     heights = disk_half_heights(radius_m / resolution_m)
     q = len(heights) // 2
     b, h, w = heatmap.shape
@@ -75,7 +79,7 @@ def nms_sample(
         win = win.masked_fill(disk, -math.inf)
         key.view(b, -1).scatter_(1, idx, win.view(b, -1))
     colrow = torch.stack(picks, dim=1).to(torch.float64)
-    return grid.to_metres_t(colrow).to(heatmap.dtype)
+    return grid.to_metres_t(colrow).to(result_dtype(heatmap))
 
 
 def _lloyd_step(
@@ -124,7 +128,7 @@ def kmeans_sample(
         radius_m: NMS radius of the initialisation (m).
 
     Returns:
-        (B, K, 2) centroids in metres, heatmap dtype.
+        (B, K, 2) centroids in metres, float32 (float64 for a float64 heatmap).
     """
     grid: Grid = heatmap_grid(heatmap, resolution_m, k, "kmeans_sample")
     if iterations < 0:
@@ -142,4 +146,4 @@ def kmeans_sample(
                 break
             previous = assign
         out.append(c)
-    return torch.cat(out).to(heatmap.dtype) if out else init.to(heatmap.dtype)
+    return torch.cat(out).to(result_dtype(heatmap)) if out else init.to(result_dtype(heatmap))

@@ -30,6 +30,7 @@ from home_lab.samplers.windows import (
     heatmap_grid,
     keep_distinct,
     normalised,
+    result_dtype,
 )
 
 
@@ -115,9 +116,9 @@ def fde_trace(
         neighbourhood_m: the FDE neighbourhood radius (m).
 
     Returns:
-        (L + 1, B, K, 2) endpoints in metres, heatmap dtype; entry ``l`` is FDE with L = l
-        (entry 0: the MR points). Degenerate maps: see the module docstring and
-        :func:`~home_lab.samplers.mr.mr_sample`.
+        (L + 1, B, K, 2) endpoints in metres, float32 (float64 for a float64 heatmap);
+        entry ``l`` is FDE with L = l (entry 0: the MR points). Degenerate maps: see the
+        module docstring and :func:`~home_lab.samplers.mr.mr_sample`.
     """
     grid = heatmap_grid(heatmap, resolution_m, k, "fde_sample")
     if iterations < 0:
@@ -125,12 +126,14 @@ def fde_trace(
     if neighbourhood_m <= 0:
         raise ValueError(f"fde_sample: neighbourhood_m must be positive, got {neighbourhood_m}")
     c = mr_sample(heatmap, k, resolution_m, radius_m, upsample).to(torch.float64)
+    if heatmap.shape[0] == 0:
+        return c.expand(iterations + 1, -1, -1, -1).to(result_dtype(heatmap))
     mass = normalised(heatmap).contiguous()
     trace = [c]
     for _ in range(iterations):
         c = fde_step(mass, grid, c, neighbourhood_m)
         trace.append(c)
-    return torch.stack(trace).to(heatmap.dtype)
+    return torch.stack(trace).to(result_dtype(heatmap))
 
 
 def fde_sample(

@@ -22,7 +22,7 @@ from home_lab.samplers.baselines import kmeans_sample, nms_sample
 from home_lab.samplers.fde import fde_sample, fde_step, fde_trace
 from home_lab.samplers.mr import mr_sample
 from home_lab.samplers.mr_literal import mr_sample_literal
-from home_lab.samplers.windows import gather_windows, heatmap_grid, normalised
+from home_lab.samplers.windows import gather_windows, heatmap_grid, normalised, result_dtype
 
 __all__ = [
     "EndpointProbabilities",
@@ -70,7 +70,7 @@ def endpoint_probabilities(
         radius_m: disk radius (m).
 
     Returns:
-        :class:`EndpointProbabilities` in the heatmap dtype.
+        :class:`EndpointProbabilities` in float32 (float64 for a float64 heatmap).
     """
     if endpoints.dim() != 3 or endpoints.shape[-1] != 2 or endpoints.shape[0] != heatmap.shape[0]:
         raise ValueError(
@@ -83,6 +83,9 @@ def endpoint_probabilities(
         raise ValueError(f"endpoint_probabilities: radius_m must be positive, got {radius_m}")
     grid = heatmap_grid(heatmap, resolution_m, max(endpoints.shape[1], 1), "endpoint_probabilities")
     b, k, _ = endpoints.shape
+    if b == 0:
+        empty = torch.zeros(0, dtype=result_dtype(heatmap), device=heatmap.device)
+        return EndpointProbabilities(empty.view(0, k), empty)
     mass = normalised(heatmap).contiguous()
     c = endpoints.to(torch.float64)
     reach = radius_m / resolution_m
@@ -106,4 +109,4 @@ def endpoint_probabilities(
     total = covered.sum(dim=1, keepdim=True)
     prob = torch.where(total > 0, covered / total.clamp_min(1e-300), 1.0 / max(k, 1))
     miss = (1.0 - union).clamp(0.0, 1.0)
-    return EndpointProbabilities(prob.to(heatmap.dtype), miss.to(heatmap.dtype))
+    return EndpointProbabilities(prob.to(result_dtype(heatmap)), miss.to(result_dtype(heatmap)))

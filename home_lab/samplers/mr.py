@@ -36,6 +36,7 @@ from home_lab.samplers.windows import (
     gather_windows,
     heatmap_grid,
     normalised,
+    result_dtype,
     window_index,
 )
 
@@ -244,9 +245,10 @@ def mr_sample(
         upsample: integer bilinear upsampling factor before integrating.
 
     Returns:
-        (B, K, 2) endpoints in metres (target frame), in pick order, heatmap dtype. They
-        are centres of pixels of ``Grid(H, resolution_m).upsampled(upsample)``. See the
-        module docstring for ties and maps without enough mass.
+        (B, K, 2) endpoints in metres (target frame), in pick order, float32 (float64 for a
+        float64 heatmap). They are centres of pixels of
+        ``Grid(H, resolution_m).upsampled(upsample)``. See the module docstring for ties and
+        maps without enough mass.
     """
     grid = heatmap_grid(heatmap, resolution_m, k, "mr_sample")
     fine = fine_grid(grid, upsample)
@@ -270,4 +272,4 @@ def mr_sample(
             mass = upsampled_mass(part[i : i + 1], upsample, torch.float64).contiguous()
             key = _full_key(mass, dist, heights)
             picks[lo + i] = _greedy(mass, key, dist, heights, k)[0][0]
-    return fine.to_metres_t(picks.to(torch.float64)).to(heatmap.dtype)
+    return fine.to_metres_t(picks.to(torch.float64)).to(result_dtype(heatmap))

@@ -15,6 +15,7 @@ from home_lab.samplers.windows import (
     disk_half_heights,
     fallback_key,
     heatmap_grid,
+    result_dtype,
 )
 
 
@@ -34,6 +35,8 @@ def mr_sample_literal(
     """
     grid = heatmap_grid(heatmap, resolution_m, k, "mr_sample_literal")
     fine = fine_grid(grid, upsample)
+    if heatmap.shape[0] == 0:
+        return torch.zeros(0, k, 2, dtype=result_dtype(heatmap), device=heatmap.device)
     u = upsampled_mass(heatmap, upsample, dtype)
     b, hf, wf = u.shape
     radius_px = radius_m / fine.resolution_m
@@ -57,4 +60,4 @@ def mr_sample_literal(
         u = u.masked_fill(inside, 0.0)
         blocked |= inside
     colrow = torch.stack(picks, dim=1).to(torch.float64)
-    return fine.to_metres_t(colrow).to(heatmap.dtype)
+    return fine.to_metres_t(colrow).to(result_dtype(heatmap))

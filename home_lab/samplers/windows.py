@@ -46,6 +46,14 @@ def heatmap_grid(heatmap: torch.Tensor, resolution_m: float, k: int, func: str) 
     return Grid(int(heatmap.shape[-1]), float(resolution_m))
 
 
+def result_dtype(heatmap: torch.Tensor) -> torch.dtype:
+    """Dtype of returned endpoints: float64 for a float64 heatmap, else float32.
+
+    (Half-precision heatmaps would round metres: bfloat16 cannot hold 71.875.)
+    """
+    return torch.float64 if heatmap.dtype == torch.float64 else torch.float32
+
+
 def normalised(heatmap: torch.Tensor, dtype: torch.dtype = torch.float64) -> torch.Tensor:
     """(B, H, W) heatmap in ``dtype`` scaled to unit mass per map (an all-zero map stays zero)."""
     h = heatmap.to(dtype)

@@ -55,3 +55,12 @@ def test_config_instantiates_and_samples(name: str, multimodal: torch.Tensor) ->
 def test_bad_options_raise(build) -> None:
     with pytest.raises(ValueError):
         build()
+
+
+def test_empty_batch_and_half_precision(multimodal: torch.Tensor) -> None:
+    sampler = AllSamplers(6, 0.5)
+    empty = sampler(torch.zeros(0, 48, 48))
+    assert all(v.shape == (0, 6, 2) for v in empty.values())
+    half = sampler(multimodal[:2].bfloat16())  # endpoints come back in float32 metres
+    assert all(v.dtype == torch.float32 for v in half.values())
+    torch.testing.assert_close(half["mr"], mr_sample(multimodal[:2].bfloat16().float(), 6, 0.5))
