@@ -56,6 +56,7 @@ def upsampled_mass(heatmap: torch.Tensor, upsample: int, dtype: torch.dtype) -> 
 
 
 def fine_grid(grid: Grid, upsample: int) -> Grid:
+    """The grid of the heatmap upsampled by ``upsample`` (metres stay exact)."""
     return grid.upsampled(upsample) if upsample > 1 else grid
 
 
