@@ -1,4 +1,4 @@
-# One GPU, bf16 autocast; the model is put in channels_last memory format (train.channels_last).
+# One GPU, bf16 autocast. Add channels_last=true for channels-last memory format (faster convs).
 _target_: lightning.Trainer
 accelerator: gpu
 devices: 1
