@@ -14,7 +14,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from home_lab.models.layers import CoordConv1d, zero_touch
+from home_lab.models.layers import CoordConv1d
 
 HISTORY_FEATURES = 4  # x, y, padding flag, time
 
@@ -104,6 +104,10 @@ class AgentEncoder(nn.Module):
         if idx.numel() > 0:
             enc = self.neighbour(flat.index_select(0, idx))
             feats = feats.index_copy(0, idx, enc.to(feats.dtype))
-        else:  # no neighbour in the whole batch: zero gradients for the shared encoder
-            feats = feats + zero_touch(self.neighbour).to(feats)
+        elif self.training:
+            # No neighbour in the whole batch. Run the shared encoder anyway, on the targets'
+            # histories, and discard its output: every DDP process then makes the same
+            # (Sync)BatchNorm calls and every parameter gets a (zero) gradient.
+            dummy = self.neighbour(history[:, 0])
+            feats = feats + 0.0 * dummy.sum().to(feats)
         return target, feats.view(B, A - 1, self.hidden_dim)
