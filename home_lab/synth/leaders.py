@@ -84,18 +84,22 @@ def leaders(st: SimState, tab: LaneTable) -> tuple[np.ndarray, np.ndarray, np.nd
     keys, e_world, e_lane = keys[order], e_world[order], e_lane[order]
     e_coord, e_slot = e_coord[order], e_slot[order]
     n = len(keys)
-    best = np.full((b, v), np.inf)
-    lead = np.full((b, v), -1, np.int64)
+    best = np.full(b * v, np.inf)
+    lead = np.full(b * v, -1, np.int64)
     if n == 0:
-        return best, np.zeros((b, v)), lead
+        return best.reshape(b, v), np.zeros((b, v)), lead.reshape(b, v)
+    flat_world = world.ravel()
     for mask, q_lane, q_coord in _queries(st, tab, rem):
-        q = world * w_stride + np.maximum(q_lane, 0) * KEY_STRIDE + q_coord
+        idx = np.flatnonzero(mask)  # search only where the query applies
+        qw, ql, qc = flat_world[idx], q_lane.ravel()[idx], q_coord.ravel()[idx]
+        q = qw * w_stride + ql * KEY_STRIDE + qc
         k = np.minimum(np.searchsorted(keys, q, side="right"), n - 1)
-        hit = mask & (e_world[k] == world) & (e_lane[k] == q_lane) & (keys[k] > q)
-        gap = np.where(hit, e_coord[k] - q_coord, np.inf)
-        better = gap < best
-        best = np.where(better, gap, best)
-        lead = np.where(better, e_slot[k], lead)
+        hit = (e_world[k] == qw) & (e_lane[k] == ql) & (keys[k] > q)
+        gap = np.where(hit, e_coord[k] - qc, np.inf)
+        better = gap < best[idx]
+        best[idx[better]] = gap[better]
+        lead[idx[better]] = e_slot[k[better]]
+    best, lead = best.reshape(b, v), lead.reshape(b, v)
     has = lead >= 0
     safe = np.maximum(lead, 0)
     v_lead = np.where(has, np.take_along_axis(st.v, safe, -1), 0.0)

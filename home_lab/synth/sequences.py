@@ -191,11 +191,17 @@ def csv_text(rec: SequenceRecord, num_steps: int = NUM_STEPS) -> str:
     types = ["AV", "AGENT"] + ["OTHERS"] * (len(rec.slots) - 2)
     lines = ["TIMESTAMP,TRACK_ID,OBJECT_TYPE,X,Y,CITY_NAME"]
     city = rec.city_name
+    prefix = [f",{ids[n]},{types[n]}," for n in range(len(ids))]
+    xy = rec.positions.tolist()  # (N, T, 2) as Python floats: fast formatting
+    vis = rec.visible[:, :num_steps].T.tolist()  # (T, N)
     for t in range(num_steps):
         ts = f"{t0 + 0.1 * t:.1f}"
-        for n in np.flatnonzero(rec.visible[:, t]):
-            x, y = rec.positions[n, t]
-            lines.append(f"{ts},{ids[n]},{types[n]},{x:.4f},{y:.4f},{city}")
+        row = vis[t]
+        lines.extend(
+            f"{ts}{prefix[n]}{xy[n][t][0]:.4f},{xy[n][t][1]:.4f},{city}"
+            for n in range(len(row))
+            if row[n]
+        )
     return "\n".join(lines) + "\n"
 
 

@@ -60,31 +60,33 @@ def spawn_world(
     )
     centre = centre[0]
     spacing = rng.uniform(22.0, 60.0)
+    # distance of every lane of the city to the centre (min over its vertices), vectorised
+    dist = np.linalg.norm(tab.points - centre, axis=1)
+    lane_dist = np.minimum.reduceat(dist, tab.start)
+    near = road[lane_dist[road] <= SPAWN_RADIUS_M]
     cand_lane, cand_s = [], []
-    for ln in road:
-        pts = tab.points[tab.start[ln] : tab.start[ln] + tab.n_points[ln]]
-        if np.min(np.linalg.norm(pts - centre, axis=1)) > SPAWN_RADIUS_M:
-            continue
-        s = rng.uniform(0.0, spacing)
-        while s < tab.length[ln] - 1.0:
+    for ln, length in zip(near.tolist(), tab.length[near].tolist(), strict=True):
+        s = float(rng.uniform(0.0, spacing))
+        while s < length - 1.0:
             cand_lane.append(ln)
             cand_s.append(s)
-            s += spacing * rng.uniform(0.6, 1.4)
+            s += spacing * float(rng.uniform(0.6, 1.4))
     st = SimState.empty(1, max_vehicles)
     if not cand_lane:
         return st, centre
     cl, cs = np.array(cand_lane), np.array(cand_s)
     xy, _ = tab.pose(cl, cs, np.zeros(len(cl)))
-    order = np.argsort(np.linalg.norm(xy - centre, axis=1), kind="stable")
+    d_centre = np.linalg.norm(xy - centre, axis=1)
+    order = np.argsort(d_centre, kind="stable")
+    close = np.linalg.norm(xy[:, None] - xy[None], axis=-1) < SPAWN_MIN_DIST_M  # (n, n)
+    taken = np.zeros(len(cl), bool)
     keep: list[int] = []
-    for i in order:
-        if len(keep) == max_vehicles:
+    for i in order.tolist():
+        if len(keep) == max_vehicles or d_centre[i] > SPAWN_RADIUS_M:
             break
-        if np.linalg.norm(xy[i] - centre) > SPAWN_RADIUS_M:
-            break
-        if keep and np.min(np.linalg.norm(xy[keep] - xy[i], axis=1)) < SPAWN_MIN_DIST_M:
-            continue
-        keep.append(int(i))
+        if not (close[i] & taken).any():
+            keep.append(i)
+            taken[i] = True
     n = len(keep)
     k = np.array(keep, np.int64)
     params = _driver_params(rng, n, tab.highway[cl[k]])

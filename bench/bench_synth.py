@@ -1,0 +1,107 @@
+"""Synthetic-world generation speed and memory.
+
+Rows, each measured in this run on this machine:
+
+* baseline: writing the same number of CSV files of random numbers, with as many rows as the
+  generated sequences have (the floor any generator writing CSVs pays);
+* generation without the oracle (train split: simulate, pick AV and target, write CSVs), with
+  1 and with 2 worker processes;
+* generation with the 256-rollout oracle (val split, oracle.h5 written), 2 workers;
+* peak resident memory of a whole generation run (parent and workers, in fresh processes) for
+  two dataset sizes: flat memory means the larger run peaks no higher than the smaller.
+
+    python -m bench.bench_synth [--n 400] [--oracle-n 64] [--rollouts 256] [--workers 2]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from home_lab.synth.generate import generate
+
+
+def _baseline(n: int, rows: int, folder: Path) -> float:
+    """Seconds to write ``n`` CSVs of ``rows`` random rows in the Argoverse 1 column layout."""
+    rng = np.random.default_rng(0)
+    folder.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    for i in range(n):
+        xy = rng.uniform(-500, 500, (rows, 2))
+        ts = 315969000.0 + 0.1 * np.arange(rows) // 14
+        lines = ["TIMESTAMP,TRACK_ID,OBJECT_TYPE,X,Y,CITY_NAME"]
+        lines += [f"{t:.1f},00000000-0000-0000-0000-{k % 14:012d},OTHERS,{x:.4f},{y:.4f},SYN"
+                  for k, (t, (x, y)) in enumerate(zip(ts, xy, strict=True))]  # fmt: skip
+        (folder / f"{i}.csv").write_text("\n".join(lines) + "\n")
+    return time.perf_counter() - t0
+
+
+def _timed_generate(out: Path, n_train: int, n_val: int, rollouts: int, workers: int) -> float:
+    t0 = time.perf_counter()
+    generate(out, n_train=n_train, n_val=n_val, n_test=0, seed=0, oracle_rollouts=rollouts,
+             workers=workers, progress=False)  # fmt: skip
+    return time.perf_counter() - t0
+
+
+_MEM_SCRIPT = """
+import json, resource, sys
+from home_lab.synth.generate import generate
+generate(sys.argv[1], n_train=int(sys.argv[2]), n_val=0, n_test=0, seed=0,
+         workers=int(sys.argv[3]), progress=False)
+me = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+kids = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+print(json.dumps({"parent_mib": me / 1024, "worker_mib": kids / 1024}))
+"""
+
+
+def _peak_memory(out: Path, n: int, workers: int) -> dict[str, float]:
+    res = subprocess.run([sys.executable, "-c", _MEM_SCRIPT, str(out), str(n), str(workers)],
+                         check=True, capture_output=True, text=True)  # fmt: skip
+    return json.loads(res.stdout.strip().splitlines()[-1])
+
+
+def main() -> None:
+    """Run the benchmark and print a table."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, default=400, help="sequences without oracle")
+    ap.add_argument("--oracle-n", type=int, default=64, help="sequences with oracle")
+    ap.add_argument("--rollouts", type=int, default=256)
+    ap.add_argument("--workers", type=int, default=2)
+    args = ap.parse_args()
+    rows: list[tuple[str, float, float]] = []
+    with tempfile.TemporaryDirectory() as tmp:
+        root = Path(tmp)
+        t = _timed_generate(root / "warm", 32, 0, 0, 1)  # imports, world build, caches
+        t = _timed_generate(root / "g1", args.n, 0, 0, 1)
+        files = sorted((root / "g1/train/data").glob("*.csv"))
+        mean_rows = int(np.mean([len(p.read_text().splitlines()) - 1 for p in files]))
+        tb = _baseline(args.n, mean_rows, root / "baseline")
+        rows.append((f"baseline: write {args.n} random CSVs x {mean_rows} rows", tb, args.n / tb))
+        rows.append((f"generate {args.n}, no oracle, 1 worker", t, args.n / t))
+        t = _timed_generate(root / "g2", args.n, 0, 0, args.workers)
+        rows.append((f"generate {args.n}, no oracle, {args.workers} workers", t, args.n / t))
+        t = _timed_generate(root / "o2", 0, args.oracle_n, args.rollouts, args.workers)
+        rows.append((f"generate {args.oracle_n} + {args.rollouts}-rollout oracle, "
+                     f"{args.workers} workers", t, args.oracle_n / t))  # fmt: skip
+        mem = {n: _peak_memory(root / f"m{n}", n, args.workers) for n in (args.n // 2, args.n * 2)}
+    print("| case | seconds | sequences/s |")
+    print("|---|---:|---:|")
+    for name, sec, rate in rows:
+        print(f"| {name} | {sec:.2f} | {rate:.1f} |")
+    print()
+    print("| peak memory (fresh process) | parent MiB | largest worker MiB |")
+    print("|---|---:|---:|")
+    for n, m in mem.items():
+        print(f"| generate {n}, {args.workers} workers | {m['parent_mib']:.0f} "
+              f"| {m['worker_mib']:.0f} |")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()
