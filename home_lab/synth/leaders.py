@@ -99,10 +99,10 @@ def leaders(st: SimState, tab: LaneTable) -> tuple[np.ndarray, np.ndarray, np.nd
         better = gap < best[idx]
         best[idx[better]] = gap[better]
         lead[idx[better]] = e_slot[k[better]]
-    best, lead = best.reshape(b, v), lead.reshape(b, v)
-    has = lead >= 0
-    safe = np.maximum(lead, 0)
+    best2, lead2 = best.reshape(b, v), lead.reshape(b, v)
+    has = lead2 >= 0
+    safe = np.maximum(lead2, 0)
     v_lead = np.where(has, np.take_along_axis(st.v, safe, -1), 0.0)
     len_lead = np.take_along_axis(st.veh_len, safe, -1)
-    gap = np.where(has, best - (st.veh_len + len_lead) / 2, np.inf)
-    return gap, v_lead, lead
+    gap = np.where(has, best2 - (st.veh_len + len_lead) / 2, np.inf)
+    return gap, v_lead, lead2
