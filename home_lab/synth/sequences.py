@@ -116,7 +116,7 @@ def _pick(
     tab = world.table
     lane, s, v = snap.lane[w], snap.s[w], snap.v[w]
     to_fork = tab.fork_ahead_m[lane] - s
-    soon = (to_fork < 2.0 * v + 5.0) & (snap.next[w] < 0) & (v > 3.0)  # decides in the future
+    soon = (to_fork < 1.5 * v + 5.0) & (snap.next[w] < 0) & (v > 3.0)  # decides in the future
     free = snap.granted[w] | (tab.end_junction[lane] < 0)  # not held at a junction now
     fork = to_fork < 3.0 * v + 15.0
     score = 1.0 + 3.0 * (soon & free) + 1.0 * soon + 1.0 * fork + 0.5 * rng.random(len(ok))
