@@ -34,7 +34,7 @@ def test_expected_options_exist() -> None:
 @pytest.mark.parametrize("backbone", _groups("backbone"))
 @pytest.mark.parametrize("head", _groups("head"))
 def test_every_option_instantiates_cpu_preset(backbone: str, head: str) -> None:
-    cfg = _compose([f"+backbone={backbone}", f"+head={head}", "+model=home_cpu"])
+    cfg = _compose([f"backbone={backbone}", f"head={head}", "model=home_cpu"])
     model = instantiate(cfg.model)
     assert isinstance(model, HomeModel)
     assert model.backbone.out_channels == 128 and model.encoding_size == 7
@@ -50,15 +50,15 @@ def test_every_option_instantiates_cpu_preset(backbone: str, head: str) -> None:
 
 
 def test_paper_sizes_are_the_config_defaults() -> None:
-    cfg = _compose(["+backbone=paper_cnn", "+head=heatmap", "+model=home"])
+    cfg = _compose(["backbone=paper_cnn", "head=heatmap", "model=home"])
     model = instantiate(cfg.model)
     assert model.backbone.out_channels == 512 and model.encoding_size == 14
     assert model.output_size == 288
 
 
 def test_baseline_and_completion_configs() -> None:
-    cv = instantiate(_compose(["+model=constant_velocity"]).model)
+    cv = instantiate(_compose(["model=constant_velocity"]).model)
     assert isinstance(cv, ConstantVelocityForecaster)
-    comp = instantiate(_compose(["+model=completion"]).model)
+    comp = instantiate(_compose(["model=completion"]).model)
     assert isinstance(comp, TrajectoryCompletion)
     assert comp(torch.zeros(2, 20, 4), torch.zeros(2, 6, 2)).shape == (2, 6, 30, 2)
