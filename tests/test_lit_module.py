@@ -189,6 +189,20 @@ def test_mismatched_checkpoint_is_a_clear_error(tmp_path: Path) -> None:
         trainer(2, tmp_path).fit(other, loader(1, 0), ckpt_path=str(ckpt))
 
 
+def test_channels_last_gives_the_same_outputs() -> None:
+    plain = lit(tiny_home()).eval()
+    fast = lit(tiny_home()).eval()
+    fast.load_state_dict(plain.state_dict())
+    fast.channels_last = True
+    fast.on_fit_start()
+    conv = fast.model.backbone.layers[0][0].conv
+    assert conv.weight.is_contiguous(memory_format=torch.channels_last)
+    batch = toy_batch(3)
+    with torch.no_grad():
+        a, b = plain(batch).heatmap_logits, fast(batch).heatmap_logits
+    torch.testing.assert_close(a, b, rtol=1e-4, atol=1e-4)
+
+
 def test_bad_options_raise() -> None:
     with pytest.raises(ValueError, match="sampler"):
         HomeLitModule(tiny_home(), sampler=None)
