@@ -17,8 +17,8 @@ import pandas as pd
 from scipy.cluster.hierarchy import fcluster, linkage
 from scipy.ndimage import gaussian_filter
 
-from home_lab.raster.geometry import Grid
-from home_lab.types import rotation_matrix
+from home_lab.raster.geometry import PAPER_OUTPUT_GRID, Grid
+from home_lab.types import AV1_HISTORY_STEPS, rotation_matrix
 
 MISS_THRESHOLD_M: Final = 2.0
 MODE_SEPARATION_M: Final = 4.0
@@ -125,26 +125,89 @@ def oracle_metrics(
     return out
 
 
-def read_target_futures(data_dir: Path, num_history: int = 20) -> dict[str, np.ndarray]:
-    """Realised AGENT futures (T_f, 2) of every CSV in an Argoverse 1 ``data/`` folder."""
+def read_target_tracks(data_dir: Path) -> dict[str, np.ndarray]:
+    """AGENT tracks (T, 2) of every CSV in an Argoverse 1 ``data/`` folder, city metres."""
     out = {}
     for path in sorted(Path(data_dir).glob("*.csv")):
         df = pd.read_csv(path)
         if "OBJECT_TYPE" not in df.columns:
             raise ValueError(f"{path}: no OBJECT_TYPE column")
         agent = df[df["OBJECT_TYPE"] == "AGENT"].sort_values("TIMESTAMP")
-        out[path.stem] = agent[["X", "Y"]].to_numpy(np.float64)[num_history:]
+        out[path.stem] = agent[["X", "Y"]].to_numpy(np.float64)
     return out
 
 
+def read_target_futures(data_dir: Path, num_history: int = 20) -> dict[str, np.ndarray]:
+    """Realised AGENT futures (T_f, 2) of every CSV in an Argoverse 1 ``data/`` folder."""
+    return {k: v[num_history:] for k, v in read_target_tracks(data_dir).items()}
+
+
+def sampler_metrics(
+    oracle: dict[str, np.ndarray],
+    tracks: dict[str, np.ndarray],
+    ks: tuple[int, ...] = (1, 6),
+    grid: Grid = PAPER_OUTPUT_GRID,
+    num_history: int = AV1_HISTORY_STEPS,
+    batch: int = 32,
+) -> dict[str, float]:
+    """Oracle MR_k / minFDE_k with the project's MR sampler applied to the oracle heatmap.
+
+    The heatmap of each sequence is :func:`endpoint_heatmap` on ``grid`` in the target frame
+    (origin: last observed position, heading: the last observed 0.2 s of motion); the first
+    k picks of :func:`home_lab.samplers.mr_sample` (greedy, in pick order) are the k forecasts.
+
+    Args:
+        oracle: seq_id -> (R, T_f, 2) oracle futures.
+        tracks: seq_id -> (T_h + T_f, 2) realised target tracks.
+        ks: numbers of forecasts.
+        grid: output grid of the model (default: the paper's 288 px at 0.5 m).
+        num_history: observed steps T_h.
+        batch: heatmaps per sampler call.
+
+    Returns:
+        ``sampler_MR_k`` and ``sampler_minFDE_k`` for each k.
+    """
+    import torch
+
+    from home_lab.samplers import mr_sample
+
+    ids = [i for i in oracle if i in tracks]
+    res: dict[str, list[float]] = {}
+    for lo in range(0, len(ids), batch):
+        chunk = ids[lo : lo + batch]
+        frames = []
+        for i in chunk:
+            hist = tracks[i][:num_history]
+            d = hist[-1] - hist[-3]
+            frames.append((hist[-1], float(np.arctan2(d[1], d[0]))))
+        heat = np.stack(
+            [
+                endpoint_heatmap(oracle[i], o, h, grid)
+                for i, (o, h) in zip(chunk, frames, strict=True)
+            ]
+        )
+        picks = mr_sample(torch.from_numpy(heat), max(ks), grid.resolution_m).double().numpy()
+        for i, (o, h), p in zip(chunk, frames, picks, strict=True):
+            d = np.linalg.norm(p - to_target_frame(tracks[i][-1], o, h), axis=-1)
+            for k in ks:
+                res.setdefault(f"sampler_MR_{k}", []).append(float(d[:k].min() > MISS_THRESHOLD_M))
+                res.setdefault(f"sampler_minFDE_{k}", []).append(float(d[:k].min()))
+    return {k: float(np.mean(v)) for k, v in res.items()}
+
+
 def multimodality_report(split_dir: Path) -> dict[str, float]:
-    """Oracle metrics of a generated split folder (``<out>/val``) with an ``oracle.h5``."""
+    """Oracle metrics of a generated split folder (``<out>/val``) with an ``oracle.h5``.
+
+    Greedy-cover scores and modality (:func:`oracle_metrics`) plus the project's MR sampler
+    on the oracle heatmap (:func:`sampler_metrics`).
+    """
     from home_lab.synth.oracle import load_oracle
 
     split_dir = Path(split_dir)
-    return oracle_metrics(
-        load_oracle(split_dir / "oracle.h5"), read_target_futures(split_dir / "data")
-    )
+    oracle = load_oracle(split_dir / "oracle.h5")
+    tracks = read_target_tracks(split_dir / "data")
+    futures = {k: v[AV1_HISTORY_STEPS:] for k, v in tracks.items()}
+    return {**oracle_metrics(oracle, futures), **sampler_metrics(oracle, tracks)}
 
 
 def format_report(metrics: dict[str, float]) -> str:

@@ -133,3 +133,20 @@ def test_generated_oracle_matches_the_split(dataset: Path) -> None:
     m = multimodality_report(dataset / "val")
     assert 0.0 <= m["MR_6"] <= m["MR_1"] <= 1.0 and m["minFDE_6"] <= m["minFDE_1"]
     assert not (dataset / "test_obs" / "oracle.h5").exists()
+
+
+def test_project_mr_sampler_on_the_oracle_heatmap() -> None:
+    """Oracle endpoints at 10 m ahead: the MR sampler's first pick lands there."""
+    from home_lab.synth.oracle_eval import sampler_metrics
+
+    grid = Grid(64, 0.5)
+    track = np.stack([np.linspace(0.0, 20.0, 50) + 100.0, np.full(50, 50.0)], axis=1)  # east
+    ends = np.array([100.0 + 10.0, 50.0]) + np.random.default_rng(0).normal(0, 0.2, (64, 2))
+    fut = np.repeat(ends[:, None], 30, axis=1)
+    hit = track.copy()
+    hit[-1] = [110.0, 50.0]
+    miss = track.copy()
+    miss[-1] = [110.0, 57.0]  # 7 m to the left of every sample
+    m = sampler_metrics({"hit": fut, "miss": fut}, {"hit": hit, "miss": miss}, ks=(1,), grid=grid)
+    assert m["sampler_MR_1"] == 0.5  # one of the two sequences misses
+    assert 3.0 < m["sampler_minFDE_1"] < 4.0  # (~0.2 + ~7) / 2
