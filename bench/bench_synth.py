@@ -6,9 +6,13 @@ Rows, each measured in this run on this machine:
   generated sequences have (the floor any generator writing CSVs pays);
 * generation without the oracle (train split: simulate, pick AV and target, write CSVs), with
   1 and with 2 worker processes;
-* generation with the 256-rollout oracle (val split, oracle.h5 written), 2 workers;
+* generation with the 256-rollout oracle (val split, oracle.h5 written), 1 and 2 workers;
 * peak resident memory of a whole generation run (parent and workers, in fresh processes) for
   two dataset sizes: flat memory means the larger run peaks no higher than the smaller.
+
+"Sequences per CPU second" (single-worker runs, process CPU time) is the per-core rate, less
+sensitive to other load on a shared machine than the wall rate; the work is split into
+independent chunks, so N idle cores give about N times that.
 
     python -m bench.bench_synth [--n 400] [--oracle-n 64] [--rollouts 256] [--workers 2]
 """
@@ -43,11 +47,14 @@ def _baseline(n: int, rows: int, folder: Path) -> float:
     return time.perf_counter() - t0
 
 
-def _timed_generate(out: Path, n_train: int, n_val: int, rollouts: int, workers: int) -> float:
-    t0 = time.perf_counter()
+def _timed_generate(
+    out: Path, n_train: int, n_val: int, rollouts: int, workers: int
+) -> tuple[float, float]:
+    """Wall seconds and (for 1 worker, in this process) CPU seconds of one generation."""
+    t0, c0 = time.perf_counter(), time.process_time()
     generate(out, n_train=n_train, n_val=n_val, n_test=0, seed=0, oracle_rollouts=rollouts,
              workers=workers, progress=False)  # fmt: skip
-    return time.perf_counter() - t0
+    return time.perf_counter() - t0, time.process_time() - c0
 
 
 _MEM_SCRIPT = """
@@ -75,26 +82,32 @@ def main() -> None:
     ap.add_argument("--rollouts", type=int, default=256)
     ap.add_argument("--workers", type=int, default=2)
     args = ap.parse_args()
-    rows: list[tuple[str, float, float]] = []
+    rows: list[tuple[str, float, float, float]] = []  # name, wall s, sequences, CPU s
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
-        t = _timed_generate(root / "warm", 32, 0, 0, 1)  # imports, world build, caches
-        t = _timed_generate(root / "g1", args.n, 0, 0, 1)
+        _timed_generate(root / "warm", 32, 0, 0, 1)  # imports, world build, caches
+        t, c = _timed_generate(root / "g1", args.n, 0, 0, 1)
         files = sorted((root / "g1/train/data").glob("*.csv"))
         mean_rows = int(np.mean([len(p.read_text().splitlines()) - 1 for p in files]))
+        c0 = time.process_time()
         tb = _baseline(args.n, mean_rows, root / "baseline")
-        rows.append((f"baseline: write {args.n} random CSVs x {mean_rows} rows", tb, args.n / tb))
-        rows.append((f"generate {args.n}, no oracle, 1 worker", t, args.n / t))
-        t = _timed_generate(root / "g2", args.n, 0, 0, args.workers)
-        rows.append((f"generate {args.n}, no oracle, {args.workers} workers", t, args.n / t))
-        t = _timed_generate(root / "o2", 0, args.oracle_n, args.rollouts, args.workers)
+        rows.append((f"baseline: write {args.n} random CSVs x {mean_rows} rows", tb, args.n,
+                     time.process_time() - c0))  # fmt: skip
+        rows.append((f"generate {args.n}, no oracle, 1 worker", t, args.n, c))
+        t, _ = _timed_generate(root / "g2", args.n, 0, 0, args.workers)
+        rows.append((f"generate {args.n}, no oracle, {args.workers} workers", t, args.n, np.nan))
+        t, c = _timed_generate(root / "o1", 0, args.oracle_n // 2, args.rollouts, 1)
+        rows.append((f"generate {args.oracle_n // 2} + {args.rollouts}-rollout oracle, 1 worker",
+                     t, args.oracle_n // 2, c))  # fmt: skip
+        t, _ = _timed_generate(root / "o2", 0, args.oracle_n, args.rollouts, args.workers)
         rows.append((f"generate {args.oracle_n} + {args.rollouts}-rollout oracle, "
-                     f"{args.workers} workers", t, args.oracle_n / t))  # fmt: skip
+                     f"{args.workers} workers", t, args.oracle_n, np.nan))  # fmt: skip
         mem = {n: _peak_memory(root / f"m{n}", n, args.workers) for n in (args.n // 2, args.n * 2)}
-    print("| case | seconds | sequences/s |")
-    print("|---|---:|---:|")
-    for name, sec, rate in rows:
-        print(f"| {name} | {sec:.2f} | {rate:.1f} |")
+    print("| case | wall s | sequences/s (wall) | sequences per CPU second |")
+    print("|---|---:|---:|---:|")
+    for name, sec, n, cpu in rows:
+        per_cpu = "-" if np.isnan(cpu) else f"{n / cpu:.1f}"
+        print(f"| {name} | {sec:.2f} | {n / sec:.1f} | {per_cpu} |")
     print()
     print("| peak memory (fresh process) | parent MiB | largest worker MiB |")
     print("|---|---:|---:|")
