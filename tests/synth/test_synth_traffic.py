@@ -170,3 +170,20 @@ def test_sorted_leaders_match_the_pairwise_reference(world: SynthWorld) -> None:
         assert (g1[a] <= g2[a] + 0.5).all()
         step(st, world.table, rng.random(st.shape + (N_TAPE,)))
     assert same / n > 0.95
+
+
+def test_only_parking_vehicles_leave_the_drivable_area(
+    world: SynthWorld, traffic: dict[str, np.ndarray]
+) -> None:
+    """Off-lane behaviour is deliberate: off the drivable area means parking, and it happens."""
+    from home_lab.synth.state import MODE_PARK, MODE_PULL_OVER
+
+    xy, active, mode = traffic["xy"], traffic["active"], traffic["mode"]
+    city = (np.arange(xy.shape[0]) % 2)[:, None, None]  # worlds alternate the two cities
+    on = np.zeros(active.shape, bool)
+    for c in (0, 1):
+        sel = np.broadcast_to(city == c, active.shape)
+        on[sel] = world.on_drivable(c, xy[sel])
+    off = active & ~on
+    assert (mode[off] == MODE_PARK).all()
+    assert off.any() and (active & (mode == MODE_PULL_OVER) & on).any()  # both kinds occur
