@@ -106,6 +106,7 @@ def _seed() -> None:
     L.seed_everything(0, verbose=False)
 
 
+@pytest.mark.slow
 def test_heatmap_fit_learns_and_beats_constant_velocity() -> None:
     module = lit(tiny_home())
     tr = trainer(10)
