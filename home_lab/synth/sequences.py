@@ -29,6 +29,9 @@ SENSOR_RANGE_M: Final = 70.0
 MAX_VEHICLES: Final = 24
 OBS_NOISE_M: Final = 0.02
 MAX_ATTEMPTS: Final = 8
+#: Probability of discarding a world whose target has no route decision within reach (the
+#: decision is judged from the state at the last observed step, not from the future).
+REJECT_PLAIN: Final = 0.5
 AV_TRACK_ID: Final = "00000000-0000-0000-0000-000000000000"
 
 
@@ -93,35 +96,49 @@ def _run(world: SynthWorld, st: SimState, tape: np.ndarray) -> dict[str, np.ndar
 
 
 def _pick(
-    world: SynthWorld, rec: dict, w: int, centre: np.ndarray, rng: np.random.Generator
+    world: SynthWorld,
+    rec: dict,
+    w: int,
+    centre: np.ndarray,
+    rng: np.random.Generator,
+    reject_plain: float,
 ) -> tuple[int, int, np.ndarray] | None:
-    """AV slot, target slot and (50, V) visibility of world ``w``; None if no valid target."""
+    """AV slot, target slot and (50, V) visibility of world ``w``; None if no valid target.
+
+    Both are chosen from the state at the last observed step and the observation window's
+    visibility only, never from the random choices the future draws. Interesting vehicles
+    (a route decision ahead within reach) are kept for the target: the AV is the moving
+    vehicle nearest the world centre among the others when there are any. A world whose
+    target has no decision ahead is discarded with probability ``reject_plain``.
+    """
     active = rec["active"][w] > 0
     xy = rec["xy"][w]
-    moving = np.linalg.norm(xy[-1] - xy[0], axis=-1) > 4.0
-    always = active.all(axis=0)
-    d0 = np.linalg.norm(xy[0] - centre, axis=-1)
-    av_ok = always & moving
-    if not av_ok.any():
-        return None
-    av = int(np.argmin(np.where(av_ok, d0, np.inf)))
-    dist_av = np.linalg.norm(xy - xy[:, av : av + 1], axis=-1)
-    visible = active & (dist_av <= SENSOR_RANGE_M)
     snap: SimState = rec["snapshot"]
-    t19 = AV1_HISTORY_STEPS - 1
-    ok = visible.all(axis=0) & moving & (rec["v"][w, t19] > 1.0)
-    ok[av] = False
-    if not ok.any():
-        return None
     tab = world.table
+    t19 = AV1_HISTORY_STEPS - 1
     lane, s, v = snap.lane[w], snap.s[w], snap.v[w]
     to_fork = tab.fork_ahead_m[lane] - s
     soon = (to_fork < 1.5 * v + 5.0) & (snap.next[w] < 0) & (v > 3.0)  # decides in the future
     free = snap.granted[w] | (tab.end_junction[lane] < 0)  # not held at a junction now
     fork = to_fork < 3.0 * v + 15.0
-    score = 1.0 + 3.0 * (soon & free) + 1.0 * soon + 1.0 * fork + 0.5 * rng.random(len(ok))
-    score = np.where(ok, score, -np.inf)
-    return av, int(np.argmax(score)), visible
+    score = 1.0 + 3.0 * (soon & free) + 1.0 * soon + 1.0 * fork + 0.5 * rng.random(len(v))
+    moving = np.linalg.norm(xy[-1] - xy[0], axis=-1) > 4.0
+    av_ok = active.all(axis=0) & moving
+    if not av_ok.any():
+        return None
+    d0 = np.linalg.norm(xy[0] - centre, axis=-1)
+    plain = av_ok & ~fork
+    av = int(np.argmin(np.where(plain if plain.any() else av_ok, d0, np.inf)))
+    dist_av = np.linalg.norm(xy - xy[:, av : av + 1], axis=-1)
+    visible = active & (dist_av <= SENSOR_RANGE_M)
+    ok = visible.all(axis=0) & moving & (rec["v"][w, t19] > 1.0)
+    ok[av] = False
+    if not ok.any():
+        return None
+    target = int(np.argmax(np.where(ok, score, -np.inf)))
+    if not soon[target] and rng.random() < reject_plain:
+        return None  # keep more worlds whose target decides its route within the window
+    return av, target, visible
 
 
 def simulate_batch(world: SynthWorld, split: str, indices: list[int]) -> list[SequenceRecord]:
@@ -142,7 +159,8 @@ def simulate_batch(world: SynthWorld, split: str, indices: list[int]) -> list[Se
         rec = _run(world, st, tape)
         failed = []
         for w, i in enumerate(pending):
-            pick = _pick(world, rec, w, spawned[w][1], rngs[w])
+            reject = REJECT_PLAIN if attempt < MAX_ATTEMPTS - 1 else 0.0
+            pick = _pick(world, rec, w, spawned[w][1], rngs[w], reject)
             if pick is None:
                 failed.append(i)
                 continue

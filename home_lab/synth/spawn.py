@@ -17,6 +17,8 @@ from home_lab.synth.traffic import decide
 
 #: Radius around the world centre in which vehicles are placed, metres.
 SPAWN_RADIUS_M: Final = 110.0
+#: Share of worlds centred on a fork (junction approach, roundabout exit, off-ramp).
+FORK_CENTRE_SHARE: Final = 0.5
 #: Minimum centre distance between spawned vehicles, metres.
 SPAWN_MIN_DIST_M: Final = 9.0
 
@@ -53,11 +55,15 @@ def spawn_world(
     lo, hi = int(tab.lane_offset[city]), int(tab.lane_offset[city + 1])
     lanes = np.arange(lo, hi)
     road = lanes[tab.inside_junction[lanes] < 0]
-    w = tab.length[road] / tab.length[road].sum()
-    c_lane = int(rng.choice(road, p=w))
-    centre, _ = tab.pose(
-        np.array([c_lane]), np.array([rng.uniform(0, tab.length[c_lane])]), np.zeros(1)
-    )
+    forks = lanes[tab.n_succ[lanes] >= 2]
+    if len(forks) and rng.random() < FORK_CENTRE_SHARE:  # centred where routes split
+        c_lane = int(rng.choice(forks))
+        c_s = float(tab.length[c_lane]) * float(rng.uniform(0.3, 1.0))
+    else:
+        w = tab.length[road] / tab.length[road].sum()
+        c_lane = int(rng.choice(road, p=w))
+        c_s = float(rng.uniform(0, tab.length[c_lane]))
+    centre, _ = tab.pose(np.array([c_lane]), np.array([c_s]), np.zeros(1))
     centre = centre[0]
     spacing = rng.uniform(22.0, 60.0)
     # distance of every lane of the city to the centre (min over its vertices), vectorised
