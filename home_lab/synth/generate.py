@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Final
@@ -157,8 +157,15 @@ def generate(
 
 
 def _write_split(
-    out: Path, split: str, n: int, seed: int, rollouts_r: int, workers: int, advance: object
+    out: Path,
+    split: str,
+    n: int,
+    seed: int,
+    rollouts_r: int,
+    workers: int,
+    advance: Callable[[int], object],
 ) -> None:
+    """Write one split: CSVs (by the workers), then oracle.h5 and synth_meta.csv (streamed)."""
     folder = out / SPLIT_DIRS[split]
     folder.mkdir(parents=True, exist_ok=True)
     split_root = folder.parent
@@ -167,24 +174,25 @@ def _write_split(
         for i in range(0, n, CHUNK)
     ]
     writer: OracleWriter | None = None  # opened after the workers fork
-    meta = ["seq_id,city,target_off_lane,attempt"]
+    meta_tmp = split_root / "synth_meta.csv.tmp"
     try:
-        for res in _results(tasks, workers, seed):
-            meta.extend(res.meta)
-            if rollouts_r > 0:
-                if writer is None:
-                    writer = OracleWriter(split_root / "oracle.h5", seed)
-                for seq_id, city, origin, fut in res.oracle:
-                    writer.add(seq_id, city, origin, fut)
-            advance(len(res.meta))  # type: ignore[operator]
+        with meta_tmp.open("w") as meta:
+            meta.write("seq_id,city,target_off_lane,attempt\n")
+            for res in _results(tasks, workers, seed):
+                meta.writelines(row + "\n" for row in res.meta)
+                if rollouts_r > 0:
+                    if writer is None:
+                        writer = OracleWriter(split_root / "oracle.h5", seed)
+                    for seq_id, city, origin, fut in res.oracle:
+                        writer.add(seq_id, city, origin, fut)
+                advance(len(res.meta))
     except BaseException:
         if writer is not None:
             writer.abort()
+        meta_tmp.unlink(missing_ok=True)
         raise
     if rollouts_r > 0 and writer is None:  # an empty split still gets its (empty) file
         writer = OracleWriter(split_root / "oracle.h5", seed)
     if writer is not None:
         writer.close()
-    tmp = split_root / "synth_meta.csv.tmp"
-    tmp.write_text("\n".join(meta) + "\n")
-    tmp.replace(split_root / "synth_meta.csv")
+    meta_tmp.replace(split_root / "synth_meta.csv")

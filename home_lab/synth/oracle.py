@@ -6,6 +6,10 @@ future steps as one (R, V) batch. Every copy keeps each driver's parameters and 
 random choice afresh (route at the next decision point, lane changes, speed changes, pulling
 over). The target's R futures are samples of what could happen given everything the world
 knows, which is more than the observed history: no forecaster can do better on average.
+One caveat: a sequence's target is chosen from the state at the last observed step, but it
+must also stay observed (on the map, within sensor range of the AV) until the end of the
+window, which its realised future decides; rollouts are not filtered that way. Targets
+rarely leave the range within 3 s, so the bound is tight up to that conditioning.
 
 Storage (``<split>/oracle.h5``, written by :class:`OracleWriter`): one group per sequence id,
 holding ``future`` (R, 30, 2) float16 metres relative to the group attribute ``origin``
