@@ -3,6 +3,7 @@
 #   python -m home_lab.train head=heatmap
 #   python -m home_lab.train experiment=paper data=argoverse1 data.root=/data/av1 trainer=gpu
 defaults:
+  - _self_                 # first: the groups and the experiment below override these values
   - data: synth
   - raster: cpu
   - backbone: paper_cnn
@@ -13,7 +14,6 @@ defaults:
   - logger: csv
   - callbacks: default
   - experiment: null
-  - _self_
 
 task_name: train
 seed: 0
