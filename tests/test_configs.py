@@ -98,6 +98,17 @@ def test_experiments_compose(name: str, tmp_path: Path) -> None:
     assert cfg.model.input_size == cfg.raster.size_px
 
 
+def test_experiment_overrides_top_level_values(tmp_path: Path) -> None:
+    cfg = compose_cfg(["experiment=demo"], tmp_path)
+    assert cfg.datamodule.batch_size == 16 and cfg.trainer.max_epochs == 3
+    assert (
+        compose_cfg(["experiment=demo", "datamodule.batch_size=4"], tmp_path).datamodule.batch_size
+        == 4
+    )
+    paper = compose_cfg(["experiment=paper"], tmp_path)
+    assert paper.raster.size_px == 224 and paper.model.in_channels == 45
+
+
 def test_unknown_option_lists_the_choices(tmp_path: Path) -> None:
     with pytest.raises(MissingConfigException) as info:
         compose_cfg(["head=nonexistent"], tmp_path)
