@@ -6,11 +6,11 @@ process, so a preprocessing worker pays for the maps once.
 
 from __future__ import annotations
 
-from pathlib import Path
 import json
 import os
 import shutil
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any, Protocol
 
 from home_lab.data.argoverse1 import discover_split, load_maps, read_sequence
