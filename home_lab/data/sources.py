@@ -200,7 +200,17 @@ class SynthSource(Argoverse1Source):
 
         tmp = self.root.with_name(f"{self.root.name}.tmp-{os.getpid()}")
         shutil.rmtree(tmp, ignore_errors=True)
-        generate(out=tmp, workers=self.workers, oracle_splits=("val",), **self.world)
+        w = self.world
+        generate(
+            out=tmp,
+            n_train=w["n_train"],
+            n_val=w["n_val"],
+            n_test=w["n_test"],
+            seed=w["seed"],
+            oracle_rollouts=w["oracle_rollouts"],
+            oracle_splits=("val",),
+            workers=self.workers,
+        )
         (tmp / "world.json").write_text(json.dumps(self.world, indent=2))
         if self.root.exists():
             self.root.rmdir()
