@@ -32,7 +32,7 @@ from home_lab.synth.sequences import NUM_STEPS, simulate_batch, write_csv
 from home_lab.synth.world import SPLIT_DIRS, SynthWorld, build_world, oracle_rng
 from home_lab.types import AV1_HISTORY_STEPS
 
-CHUNK: Final = 32
+CHUNK: Final = 128
 
 _WORLD: SynthWorld | None = None
 
@@ -67,7 +67,7 @@ def run_chunk(
 ) -> ChunkResult:
     """Simulate, write the CSVs of, and (optionally) roll out one chunk of sequences."""
     world = _get_world(seed)
-    records = simulate_batch(world, split, indices)
+    records = simulate_batch(world, split, indices, batch_worlds=CHUNK)
     steps = AV1_HISTORY_STEPS if split == "test" else NUM_STEPS
     meta, oracle = [], []
     for rec in records:

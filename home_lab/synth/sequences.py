@@ -141,34 +141,58 @@ def _pick(
     return av, target, visible
 
 
-def simulate_batch(world: SynthWorld, split: str, indices: list[int]) -> list[SequenceRecord]:
-    """Generate sequences ``indices`` of ``split`` (each from its own seed; order-free)."""
+def simulate_batch(
+    world: SynthWorld, split: str, indices: list[int], batch_worlds: int = 32
+) -> list[SequenceRecord]:
+    """Generate sequences ``indices`` of ``split`` (each from its own seed; order-free).
+
+    Sequence ``i`` is the first of its attempts 0, 1, ... (each a world from its own seed)
+    that yields a valid target. When few sequences are left, several of their attempts are
+    simulated in one batch of about ``batch_worlds`` worlds and the first success is kept, so
+    the result is the same as trying them one after the other.
+    """
     done: dict[int, SequenceRecord] = {}
-    pending = list(indices)
-    for attempt in range(MAX_ATTEMPTS):
-        if not pending:
-            break
-        rngs = [sequence_rng(world.seed, split, i, attempt) for i in pending]
-        cities = [0 if r.random() < GRID_CITY_SHARE else 1 for r in rngs]
-        spawned = [
-            spawn_world(world.table, c, r, MAX_VEHICLES) for c, r in zip(cities, rngs, strict=True)
+    next_attempt = dict.fromkeys(indices, 0)
+    while len(done) < len(indices):
+        pending = [i for i in indices if i not in done]
+        if any(next_attempt[i] >= MAX_ATTEMPTS for i in pending):
+            raise RuntimeError(f"no valid target after {MAX_ATTEMPTS} worlds for {split} {pending}")
+        per = max(1, batch_worlds // len(pending))
+        jobs = [
+            (i, a)
+            for i in pending
+            for a in range(next_attempt[i], min(next_attempt[i] + per, MAX_ATTEMPTS))
         ]
-        st = SimState.stack([s for s, _ in spawned])
-        steps = WARMUP_STEPS + NUM_STEPS
-        tape = np.stack([r.random((steps, MAX_VEHICLES, N_TAPE)) for r in rngs], axis=1)
-        rec = _run(world, st, tape)
-        failed = []
-        for w, i in enumerate(pending):
-            reject = REJECT_PLAIN if attempt < MAX_ATTEMPTS - 1 else 0.0
-            pick = _pick(world, rec, w, spawned[w][1], rngs[w], reject)
-            if pick is None:
-                failed.append(i)
-                continue
-            done[i] = _record(world, split, i, cities[w], rec, w, pick, rngs[w], attempt)
-        pending = failed
-    if pending:
-        raise RuntimeError(f"no valid target after {MAX_ATTEMPTS} worlds for {split} {pending}")
+        found = _try_worlds(world, split, jobs)
+        for i in pending:
+            tried = [a for j, a in jobs if j == i]
+            ok = [a for a in tried if (i, a) in found]
+            if ok:
+                done[i] = found[(i, min(ok))]
+            next_attempt[i] = max(tried) + 1
     return [done[i] for i in indices]
+
+
+def _try_worlds(
+    world: SynthWorld, split: str, jobs: list[tuple[int, int]]
+) -> dict[tuple[int, int], SequenceRecord]:
+    """Simulate the worlds of (sequence, attempt) ``jobs`` as one batch; the valid ones."""
+    rngs = [sequence_rng(world.seed, split, i, a) for i, a in jobs]
+    cities = [0 if r.random() < GRID_CITY_SHARE else 1 for r in rngs]
+    spawned = [
+        spawn_world(world.table, c, r, MAX_VEHICLES) for c, r in zip(cities, rngs, strict=True)
+    ]
+    st = SimState.stack([s for s, _ in spawned])
+    steps = WARMUP_STEPS + NUM_STEPS
+    tape = np.stack([r.random((steps, MAX_VEHICLES, N_TAPE)) for r in rngs], axis=1)
+    rec = _run(world, st, tape)
+    found = {}
+    for w, (i, a) in enumerate(jobs):
+        reject = REJECT_PLAIN if a < MAX_ATTEMPTS - 1 else 0.0
+        pick = _pick(world, rec, w, spawned[w][1], rngs[w], reject)
+        if pick is not None:
+            found[(i, a)] = _record(world, split, i, cities[w], rec, w, pick, rngs[w], a)
+    return found
 
 
 def _record(
