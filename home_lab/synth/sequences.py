@@ -28,10 +28,12 @@ NUM_STEPS: Final = AV1_HISTORY_STEPS + AV1_FUTURE_STEPS
 SENSOR_RANGE_M: Final = 70.0
 MAX_VEHICLES: Final = 24
 OBS_NOISE_M: Final = 0.02
-MAX_ATTEMPTS: Final = 8
+MAX_ATTEMPTS: Final = 64
 #: Probability of discarding a world whose target has no route decision within reach (the
 #: decision is judged from the state at the last observed step, not from the future).
 REJECT_PLAIN: Final = 0.5
+#: Attempts that may be discarded that way (later ones only need a valid target).
+REJECT_ATTEMPTS: Final = 4
 AV_TRACK_ID: Final = "00000000-0000-0000-0000-000000000000"
 
 
@@ -157,7 +159,7 @@ def simulate_batch(
         pending = [i for i in indices if i not in done]
         if any(next_attempt[i] >= MAX_ATTEMPTS for i in pending):
             raise RuntimeError(f"no valid target after {MAX_ATTEMPTS} worlds for {split} {pending}")
-        per = max(1, batch_worlds // len(pending))
+        per = min(8, max(1, batch_worlds // len(pending)))  # attempts per sequence this round
         jobs = [
             (i, a)
             for i in pending
@@ -188,7 +190,7 @@ def _try_worlds(
     rec = _run(world, st, tape)
     found = {}
     for w, (i, a) in enumerate(jobs):
-        reject = REJECT_PLAIN if a < MAX_ATTEMPTS - 1 else 0.0
+        reject = REJECT_PLAIN if a < REJECT_ATTEMPTS else 0.0
         pick = _pick(world, rec, w, spawned[w][1], rngs[w], reject)
         if pick is not None:
             found[(i, a)] = _record(world, split, i, cities[w], rec, w, pick, rngs[w], a)
