@@ -3,7 +3,7 @@
 One train step = forward, the paper's focal loss, backward and an Adam step on a batch of
 random rasters and histories. Each case runs in its own process so that its peak resident
 memory (``ru_maxrss``, CPU) or peak CUDA allocation can be read alone. The baseline, measured
-in the same run, is a single 3x3 conv (45 -> 64 channels) with the same input and batch.
+in the same run, is a single 3x3 conv (C -> 64 channels) with the same input and batch.
 
 ``--pipeline`` instead trains the CPU preset on a small generated synthetic world (HOME-Synth,
 cached and rasterised by the real data layer) and compares it with the same steps on
@@ -34,9 +34,9 @@ from home_lab.models.heads import HeatmapHead
 from home_lab.models.home import HomeModel
 from home_lab.raster.geometry import Grid
 
-PRESETS = {  # name: (input px, resolution m, width_mult, range layers)
-    "paper": (224, 0.5, 1.0, 2),
-    "cpu": (112, 1.0, 0.25, 1),
+PRESETS = {  # name: (raster channels, input px, resolution m, width_mult, range layers)
+    "paper": (45, 224, 0.5, 1.0, 2),  # model=home + raster=paper
+    "cpu": (25, 112, 1.0, 0.25, 1),  # model=home_cpu + raster=cpu
 }
 
 
@@ -52,30 +52,31 @@ class Case:
     channels_last: bool
 
 
-def _build(case: Case) -> tuple[nn.Module, int, float]:
-    size, res, width, range_layers = PRESETS[case.preset]
+def _build(case: Case) -> tuple[nn.Module, int, int, float]:
+    channels, size, res, width, range_layers = PRESETS[case.preset]
     if case.model == "conv":
-        return nn.Conv2d(45, 64, 3, padding=1), size, res
+        return nn.Conv2d(channels, 64, 3, padding=1), channels, size, res
     model = HomeModel(
         partial(PaperCNN, width_mult=width),
         partial(HeatmapHead, width_mult=width),
+        in_channels=channels,
         input_size=size,
         range_layers=range_layers,
         width_mult=width,
     )
-    return model, size, res
+    return model, channels, size, res
 
 
 def _run(case: Case) -> dict[str, float]:
     torch.manual_seed(0)
     dev = torch.device(case.device)
-    model, size, res = _build(case)
+    model, channels, size, res = _build(case)
     model = model.to(dev).train()
     fmt = torch.channels_last if case.channels_last else torch.contiguous_format
     model = model.to(memory_format=fmt)  # type: ignore[call-overload]
     opt = torch.optim.Adam(model.parameters(), lr=1e-3)
     B = case.batch
-    raster = torch.randint(0, 256, (B, 45, size, size), dtype=torch.uint8, device=dev)
+    raster = torch.randint(0, 256, (B, channels, size, size), dtype=torch.uint8, device=dev)
     raster = raster.contiguous(memory_format=fmt)
     history = torch.randn(B, 16, 20, 4, device=dev)
     mask = torch.rand(B, 16, device=dev) < 0.6
@@ -180,7 +181,7 @@ def main() -> None:
             name, model, args.preset, bf16, args.batch, args.steps, args.device, args.channels_last
         )
 
-    cases = [make("baseline: one 3x3 conv 45->64", "conv", False)]
+    cases = [make(f"baseline: one 3x3 conv {PRESETS[args.preset][0]}->64", "conv", False)]
     cases.append(make(f"HomeModel {args.preset} fp32", "home", False))
     if not args.no_bf16:
         cases.append(make(f"HomeModel {args.preset} bf16", "home", True))
