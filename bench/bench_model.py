@@ -2,7 +2,9 @@
 
 One train step = forward, the paper's focal loss, backward and an Adam step on a batch of
 random rasters and histories. Each case runs in its own process so that its peak resident
-memory (``ru_maxrss``, CPU) or peak CUDA allocation can be read alone. The baseline, measured
+memory (``ru_maxrss``, CPU) or peak CUDA allocation can be read alone. Per case: the best and
+median wall time per sample over the timed steps, the process CPU time per sample (less
+sensitive to a shared machine) and samples/s at the best step. The baseline, measured
 in the same run, is a single 3x3 conv (C -> 64 channels) with the same input and batch.
 
 ``--pipeline`` instead trains the CPU preset on a small generated synthetic world (HOME-Synth,
@@ -101,17 +103,27 @@ def _run(case: Case) -> dict[str, float]:
         torch.cuda.synchronize()
         torch.cuda.reset_peak_memory_stats()
     rss_before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    t0 = time.perf_counter()
+    walls = []
+    cpu0 = time.process_time()
     for _ in range(case.steps):
+        t0 = time.perf_counter()
         step()
-    if dev.type == "cuda":
-        torch.cuda.synchronize()
-    seconds = (time.perf_counter() - t0) / (case.steps * B)
+        if dev.type == "cuda":
+            torch.cuda.synchronize()
+        walls.append((time.perf_counter() - t0) / B)
+    cpu = (time.process_time() - cpu0) / (case.steps * B)
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     if dev.type == "cuda":
         peak = torch.cuda.max_memory_allocated() / 2**20
     params = sum(p.numel() for p in model.parameters()) / 1e6
-    return {"ms": 1e3 * seconds, "peak": peak, "before": rss_before, "params": params}
+    return {
+        "ms": 1e3 * statistics.median(walls),
+        "best": 1e3 * min(walls),
+        "cpu": 1e3 * cpu,
+        "peak": peak,
+        "before": rss_before,
+        "params": params,
+    }
 
 
 def _child(case: Case, queue: mp.Queue) -> None:
@@ -190,12 +202,15 @@ def main() -> None:
         f"device={args.device} threads={torch.get_num_threads()} batch={args.batch} "
         f"steps={args.steps} channels_last={args.channels_last}"
     )
-    print(f"{'case':34s} {'params M':>9s} {'ms/sample':>10s} {'samples/s':>10s} {mem:>14s}")
+    print(
+        f"{'case':34s} {'params M':>9s} {'best ms/smp':>11s} {'median ms':>10s} "
+        f"{'CPU ms':>9s} {'samples/s':>10s} {mem:>14s}"
+    )
     for case in cases:
         r = run_isolated(case)
         print(
-            f"{case.name:34s} {r['params']:9.2f} {r['ms']:10.1f} {1e3 / r['ms']:10.2f} "
-            f"{r['peak']:14.0f}",
+            f"{case.name:34s} {r['params']:9.2f} {r['best']:11.1f} {r['ms']:10.1f} "
+            f"{r['cpu']:9.1f} {1e3 / r['best']:10.2f} {r['peak']:14.0f}",
             flush=True,
         )
 
