@@ -87,6 +87,8 @@ class HomeLitModule(L.LightningModule):
         self.classification_weight = classification_weight
         self.channels_last = channels_last
         self.val_ks = tuple(val_ks)
+        if not self.val_ks or min(self.val_ks) < 1:
+            raise ValueError(f"HomeLitModule: val_ks must list K >= 1, got {list(val_ks)}")
         self._check_sampler()
         metrics: dict[str, Any] = {}
         for k in self.val_ks:

@@ -209,6 +209,10 @@ def test_bad_options_raise() -> None:
         HomeLitModule(tiny_home(), sampler=None)
     with pytest.raises(ValueError, match="resolution_m"):
         HomeLitModule(tiny_home(), sampler=MRSampler(k=6, resolution_m=0.5), output_resolution_m=1)
+    with pytest.raises(ValueError, match="val_ks"):
+        HomeLitModule(ConstantVelocityForecaster(), val_ks=())
+    with pytest.raises(TypeError, match="unsupported model"):
+        HomeLitModule(torch.nn.Linear(2, 2))
     with pytest.raises(ValueError, match="k = 3"):
         HomeLitModule(tiny_home(), sampler=MRSampler(k=3, resolution_m=1), output_resolution_m=1)
 
