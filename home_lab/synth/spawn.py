@@ -33,7 +33,7 @@ def _driver_params(rng: np.random.Generator, n: int, highway: np.ndarray) -> dic
         "s0": rng.uniform(1.5, 2.5, n),
         "veh_len": rng.uniform(4.2, 5.0, n),
         "lc_rate": rng.uniform(0.01, 0.06, n),
-        "off_rate": np.where(rng.random(n) < 0.3, rng.uniform(0.02, 0.08, n), 0.0),
+        "off_rate": np.where(rng.random(n) < 0.4, rng.uniform(0.03, 0.10, n), 0.0),
     }
 
 
