@@ -1,0 +1,17 @@
+# @package _global_
+# Table II (output representation): one training run per head, MR sampler, val split.
+#   python -m home_lab.train -m +sweep=table2_output [experiment=demo|paper] [seed=0,1,2]
+#   python -m home_lab.train -m +sweep=table2_output hydra/launcher=joblib   # parallel jobs
+# Rows: scalar bottleneck + regression / scalar bottleneck + heatmap / image + heatmap.
+sweep_name: table2_output
+hydra:
+  sweep:
+    dir: multirun/table2_output/${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${hydra.job.num}
+  sweeper:
+    params:
+      head: regression,scalar_bottleneck,heatmap
+      seed: "0"
+  callbacks:
+    job_status:
+      _target_: home_lab.reporting.job_status.JobStatusCallback

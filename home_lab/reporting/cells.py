@@ -1,0 +1,132 @@
+"""From run records to table cells: pick the runs of a row, read a metric, average seeds.
+
+A row is a set of runs (one per seed) of one model, and one sampler label. A run's metrics for
+a sampler come from its evaluation (``python -m home_lab.evaluate``, ``samplers[label]``); for
+the MR sampler (the validation sampler of training) and for regression heads, the training
+run's own ``metrics.json`` (``val/...``) serves when no evaluation exists. A cell averages the
+runs that have the metric; a cell no run has is missing, with the reasons.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from home_lab.reporting.collect import RunRecord
+
+
+@dataclass
+class Cell:
+    """One table cell.
+
+    Attributes:
+        value: mean over the runs that have the metric (metrics.json units), None if missing.
+        values: the per-run values averaged.
+        note: why it is missing (or which runs were left out), None if complete.
+    """
+
+    value: float | None
+    values: list[float] = field(default_factory=list)
+    note: str | None = None
+
+
+def units(records: Sequence[RunRecord]) -> list[RunRecord]:
+    """The experiment units: training runs, and evaluations of runs not found."""
+    trained = {r.path.resolve() for r in records if r.kind == "train"}
+    orphans = [
+        r
+        for r in records
+        if r.kind == "evaluation" and (r.train_run is None or r.train_run.resolve() not in trained)
+    ]
+    return [r for r in records if r.kind == "train"] + orphans
+
+
+def pick_runs(
+    records: Sequence[RunRecord],
+    model: str,
+    sweeps: Sequence[str],
+    num_modes: int | None = None,
+) -> list[RunRecord]:
+    """The runs of one row: those of ``model`` from the first of ``sweeps`` that has any.
+
+    Falls back to runs of that model from any sweep (or none) when no preferred sweep has one;
+    regression runs must have ``num_modes`` modes when it is given (6 for Table II).
+    """
+    pool = [
+        r
+        for r in units(records)
+        if r.model == model and (num_modes is None or r.num_modes in (None, num_modes))
+    ]
+    for sweep in sweeps:
+        chosen = [r for r in pool if r.sweep == sweep]
+        if chosen:
+            return chosen
+    return pool
+
+
+def _evaluation(run: RunRecord, label: str) -> dict[str, Any] | None:
+    sources = [run] if run.kind == "evaluation" else run.evaluations
+    for ev in sorted(sources, key=lambda e: str(e.path), reverse=True):  # newest name first
+        samplers = ev.metrics.get("samplers") or {}
+        if label in samplers:
+            return dict(samplers[label])
+        if run.model == "regression" and "regression" in samplers:
+            return dict(samplers["regression"])
+    return None
+
+
+def run_metrics(run: RunRecord, label: str) -> tuple[dict[str, Any] | None, str | None]:
+    """(metrics of ``run`` under sampler ``label``, or None, and why not)."""
+    if not run.ok:
+        return None, f"{run.label()}: {run.status}: {run.error}"
+    found = _evaluation(run, label)
+    if found is not None:
+        return found, None
+    if run.kind == "train" and (label == "mr" or run.model in ("regression", "constant_velocity")):
+        val = run.metrics.get("val") or {}
+        return {k.removeprefix("val/"): v for k, v in val.items()}, None
+    return (
+        None,
+        f"{run.label()}: no evaluation with sampler '{label}' (python -m home_lab.evaluate)",
+    )
+
+
+def lookup(metrics: dict[str, Any], key: str) -> float | None:
+    """A metric by key; ``MR_k.3`` style keys read the per-k dicts (``MR_k["3"]``)."""
+    if "." in key:
+        group, k = key.split(".", 1)
+        value = (metrics.get(group) or {}).get(k)
+        if value is None and group in ("MR_k", "minFDE_k"):  # training runs: val/MR_3 etc.
+            value = metrics.get(f"{group[:-2]}_{k}")
+    else:
+        value = metrics.get(key)
+    if value is None:
+        return None
+    value = float(value)
+    return None if math.isnan(value) else value
+
+
+def cell(runs: Sequence[RunRecord], label: str, key: str) -> Cell:
+    """The mean of metric ``key`` under sampler ``label`` over ``runs``, with missing reasons."""
+    values: list[float] = []
+    reasons: list[str] = []
+    for run in runs:
+        metrics, why = run_metrics(run, label)
+        value = None if metrics is None else lookup(metrics, key)
+        if value is None:
+            reasons.append(why or f"{run.label()}: no '{key}' for sampler '{label}'")
+        else:
+            values.append(value)
+    if not runs:
+        reasons.append("no run of this row was found")
+    if not values:
+        return Cell(None, [], "; ".join(reasons))
+    note = ("left out " + "; ".join(reasons)) if reasons else None
+    return Cell(sum(values) / len(values), values, note)
+
+
+def row(runs: Sequence[RunRecord], label: str, keys: Sequence[str]) -> list[Cell]:
+    """The cells of one row."""
+    return [cell(runs, label, key) for key in keys]

@@ -1,0 +1,193 @@
+"""The paper's figures from run records (metrics.json and CSV logs only).
+
+* trade-off: minFDE_6 vs MR_6 for FDE L = 0..7 (one heatmap model), with NMS / KMeans, beside
+  the paper's leaderboard points (Argoverse 1 test set);
+* modalities: MR_1, MR_3, MR_6 and MR_k against the trained k of regression models (solid),
+  and one heatmap model sampled at the same k (dashed);
+* calibration: expected miss probability (from the heatmap) against the observed miss rate;
+* training curves: train loss and validation MR_6 / minFDE_6 from ``logs/metrics.csv``.
+
+Each function returns a :class:`Figure` with the PNG path, or None and why it is missing.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from home_lab.reporting import paper_values as pv  # noqa: E402
+from home_lab.reporting.cells import cell, pick_runs  # noqa: E402
+from home_lab.reporting.collect import RunRecord  # noqa: E402
+from home_lab.reporting.tables import HEATMAP_SWEEPS  # noqa: E402
+
+FIXED_K = (1, 3, 6)
+
+
+@dataclass
+class Figure:
+    """A written figure (``path``) or a missing one (``path`` None, ``note`` says why)."""
+
+    name: str
+    path: Path | None
+    note: str | None = None
+    runs: tuple[str, ...] = ()
+
+
+def _save(fig: plt.Figure, path: Path) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    return path
+
+
+def tradeoff_points(records: Sequence[RunRecord]) -> tuple[list[tuple[int, float, float]], str]:
+    """[(L, minFDE_6 m, MR_6)] for the L with both values, and the missing reasons."""
+    runs = pick_runs(records, "heatmap", ("tradeoff",) + HEATMAP_SWEEPS)
+    points, notes = [], []
+    for L in range(8):
+        fde, mr = cell(runs, f"fde_L{L}", "minFDE_6"), cell(runs, f"fde_L{L}", "MR_6")
+        if fde.value is None or mr.value is None:
+            notes.append(f"L={L}: {fde.note or mr.note}")
+        else:
+            points.append((L, fde.value, mr.value))
+    return points, "; ".join(notes)
+
+
+def tradeoff_figure(records: Sequence[RunRecord], out: Path) -> Figure:
+    """MR_6 vs minFDE_6 over the FDE iterations L, ours beside the paper's leaderboard."""
+    points, why = tradeoff_points(records)
+    if not points:
+        return Figure("tradeoff", None, why or "no heatmap evaluation with sampler=all")
+    runs = pick_runs(records, "heatmap", ("tradeoff",) + HEATMAP_SWEEPS)
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(10, 4))
+    L, fde, mr = (np.array(v) for v in zip(*points, strict=True))
+    ax.plot(fde, 100 * mr, "o-", color="tab:blue", label="HOME-lab, FDE L = 0..7")
+    for i, l_i in enumerate(L):
+        ax.annotate(f"L={l_i}", (fde[i], 100 * mr[i]), textcoords="offset points", xytext=(4, 4))
+    for label, marker in (("nms", "s"), ("kmeans", "^")):
+        f, m = cell(runs, label, "minFDE_6").value, cell(runs, label, "MR_6").value
+        if f is not None and m is not None:
+            ax.plot([f], [100 * m], marker, color="tab:green", label=label.upper())
+    ax.set(xlabel="minFDE$_6$ (m)", ylabel="MR$_6$ (%)", title="ours (val; lower-left is better)")
+    ax.legend(fontsize=8)
+    for name, (f, m) in pv.LEADERBOARD.items():
+        colour = "tab:blue" if name.startswith("HOME") else "tab:orange"
+        bx.plot([f], [100 * m], "o", color=colour)
+        bx.annotate(name, (f, 100 * m), fontsize=6, textcoords="offset points", xytext=(3, 2))
+    bx.set(
+        xlabel="minFDE$_6$ (m)", ylabel="MR$_6$ (%)", title="paper: Argoverse 1 test leaderboard"
+    )
+    note = f"partial: {why}" if why else None
+    return Figure("tradeoff", _save(fig, out / "fig_tradeoff.png"), note, _labels(runs))
+
+
+def _labels(runs: Sequence[RunRecord]) -> tuple[str, ...]:
+    return tuple(r.label() for r in runs)
+
+
+def modalities_figure(records: Sequence[RunRecord], out: Path) -> Figure:
+    """MR at fixed k and at the trained k, regression (solid) vs one heatmap model (dashed)."""
+    reg = pick_runs(records, "regression", ("modalities",))
+    trained = sorted({r.num_modes for r in reg if r.num_modes is not None})
+    heat = pick_runs(records, "heatmap", HEATMAP_SWEEPS)
+    fig, ax = plt.subplots(figsize=(6, 4))
+    colours = {"k": "tab:blue", 1: "tab:orange", 3: "tab:green", 6: "tab:red"}
+    drawn, notes = 0, []
+    for fixed in ("k", *FIXED_K):
+        ks, reg_mr, heat_mr = [], [], []
+        for k in trained:
+            kk = k if fixed == "k" else fixed
+            if isinstance(fixed, int) and fixed > k:
+                continue
+            runs_k = [r for r in reg if r.num_modes == k]
+            c = cell(runs_k, "regression", f"MR_k.{kk}")
+            h = cell(heat, "mr", f"MR_k.{kk}")
+            ks.append(k)
+            reg_mr.append(np.nan if c.value is None else 100 * c.value)
+            heat_mr.append(np.nan if h.value is None else 100 * h.value)
+            notes += [n for n in (c.note, h.note) if n]
+        label = "MR$_k$" if fixed == "k" else f"MR$_{fixed}$"
+        if ks and not np.all(np.isnan(reg_mr)):
+            ax.plot(ks, reg_mr, "o-", color=colours[fixed], label=f"regression {label}")
+            drawn += 1
+        if ks and not np.all(np.isnan(heat_mr)):
+            ax.plot(ks, heat_mr, "o--", color=colours[fixed], label=f"heatmap {label}")
+            drawn += 1
+    if not drawn:
+        plt.close(fig)
+        return Figure("modalities", None, "; ".join(sorted(set(notes))) or "no regression runs")
+    ax.set(xlabel="number of modalities k trained (regression) / sampled (heatmap)",
+           ylabel="miss rate (%)", xticks=trained)  # fmt: skip
+    ax.legend(fontsize=7, ncol=2)
+    note = "partial: " + "; ".join(sorted(set(notes))) if notes else None
+    path = _save(fig, out / "fig_modalities.png")
+    return Figure("modalities", path, note, _labels(reg) + _labels(heat))
+
+
+def calibration_figure(records: Sequence[RunRecord], out: Path) -> Figure:
+    """Reliability diagram of the heatmap's expected miss probability (first evaluation)."""
+    heat = pick_runs(records, "heatmap", HEATMAP_SWEEPS)
+    evs = [e for r in heat for e in ([r] if r.kind == "evaluation" else r.evaluations)]
+    evs = [e for e in evs if e.ok and e.metrics.get("calibration")]
+    if not evs:
+        return Figure("calibration", None, "no heatmap evaluation with calibration")
+    ev = evs[0]
+    cal = ev.metrics["calibration"]
+    expected = np.asarray(cal["expected_miss"], float)
+    observed = np.asarray(cal["observed_miss"], float)
+    count = np.asarray(cal.get("count", np.ones_like(expected)), float)
+    keep = count > 0
+    fig, ax = plt.subplots(figsize=(4.5, 4.5))
+    ax.plot([0, 1], [0, 1], ":", color="grey", label="perfect calibration")
+    ax.plot(expected[keep], observed[keep], "o-", label="HOME-lab")
+    for x, y, n in zip(expected[keep], observed[keep], count[keep], strict=True):
+        ax.annotate(f"{int(n)}", (x, y), fontsize=6, textcoords="offset points", xytext=(3, -8))
+    nll = ev.metrics.get("nll")
+    title = "calibration of the miss probability (MR sampler)"
+    if isinstance(nll, int | float):
+        title += f"\nendpoint NLL = {nll:.3f} nats"
+    ax.set(xlabel="expected miss probability (heatmap)", ylabel="observed miss rate",
+           xlim=(0, 1), ylim=(0, 1), title=title)  # fmt: skip
+    ax.legend(fontsize=8)
+    return Figure("calibration", _save(fig, out / "fig_calibration.png"), None, (ev.label(),))
+
+
+def read_log(run: RunRecord) -> pd.DataFrame | None:
+    """The run's ``logs/metrics.csv`` (None if absent or empty)."""
+    path = run.path / "logs" / "metrics.csv"
+    if not path.is_file():
+        return None
+    frame = pd.read_csv(path)
+    return None if frame.empty else frame
+
+
+def training_figure(records: Sequence[RunRecord], out: Path) -> Figure:
+    """Train loss per step and validation MR_6 per epoch of every training run with a log."""
+    runs = [r for r in records if r.kind == "train" and r.model != "completion"]
+    logs = [(r, read_log(r)) for r in runs]
+    logs = [(r, f) for r, f in logs if f is not None]
+    if not logs:
+        return Figure("training", None, "no training run with logs/metrics.csv")
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(10, 4))
+    for run, frame in logs:
+        name = f"{run.sweep or '-'}/{run.model}" + (f" k={run.num_modes}" if run.num_modes else "")
+        if "train/loss" in frame:
+            t = frame.dropna(subset=["train/loss"])
+            ax.plot(t["step"], t["train/loss"], label=name, lw=1)
+        if "val/MR_6" in frame:
+            v = frame.dropna(subset=["val/MR_6"]).drop_duplicates("epoch")
+            bx.plot(v["epoch"], 100 * v["val/MR_6"], "o-", label=name)
+    ax.set(xlabel="step", ylabel="training loss", yscale="log", title="training loss")
+    bx.set(xlabel="epoch", ylabel="val MR$_6$ (%)", title="validation MR$_6$")
+    for a in (ax, bx):
+        if a.get_legend_handles_labels()[0]:
+            a.legend(fontsize=6)
+    return Figure("training", _save(fig, out / "fig_training.png"), None, _labels(runs))

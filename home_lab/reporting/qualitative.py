@@ -1,0 +1,152 @@
+"""Qualitative panels: raster input, predicted heatmap, sampled endpoints and ground truth.
+
+The one report item that needs a model: it loads a heatmap training run (its resolved
+``config.yaml`` and best checkpoint), runs it on chosen validation scenes of that run's
+dataset and on the real Argoverse 2 sample scene (cut to the model's history and future
+lengths), samples K endpoints with the run's sampler and draws them as the paper's Fig. 6:
+heatmap in yellow/red, sampled endpoints in blue, ground truth in green.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
+from hydra.utils import instantiate  # noqa: E402
+from omegaconf import DictConfig, OmegaConf  # noqa: E402
+
+from home_lab.data.dataset import CachedSampleDataset, collate  # noqa: E402
+from home_lab.lit_module import HomeLitModule  # noqa: E402
+from home_lab.raster.channels import ChannelLayout  # noqa: E402
+from home_lab.raster.geometry import Grid  # noqa: E402
+from home_lab.types import AgentSample, Batch  # noqa: E402
+from home_lab.viz import composite  # noqa: E402
+
+AV2_SAMPLE = (
+    Path(__file__).resolve().parents[2]
+    / "tests/fixtures/av2_sample/0a1e6f0a-1817-4a98-b02e-db8c9327d151"
+)
+
+
+def load_module(run_dir: Path) -> tuple[HomeLitModule, DictConfig]:
+    """The trained LightningModule of a run (best checkpoint, else last) and its config."""
+    cfg_path = run_dir / "config.yaml"
+    if not cfg_path.is_file():
+        raise FileNotFoundError(f"{cfg_path}: a training run's resolved config is needed")
+    cfg = OmegaConf.load(cfg_path)
+    assert isinstance(cfg, DictConfig)
+    ckpts = sorted((run_dir / "checkpoints").glob("*.ckpt"))
+    best = [c for c in ckpts if c.name != "last.ckpt"] or ckpts
+    if not best:
+        raise FileNotFoundError(f"{run_dir}/checkpoints: no checkpoint")
+    module = instantiate(cfg.module)
+    if not isinstance(module, HomeLitModule) or not module.has_heatmap:
+        raise ValueError(f"{cfg_path}: module.model must be a HomeModel with a heatmap head")
+    state = torch.load(best[-1], map_location="cpu", weights_only=False)
+    module.load_state_dict(state["state_dict"])
+    return module.eval(), cfg
+
+
+def trim(sample: AgentSample, num_history: int) -> AgentSample:
+    """The sample cut to its last ``num_history`` observed steps (Argoverse 2 has 50)."""
+    extra = {
+        k: v[:, -num_history:] if isinstance(v, np.ndarray) and v.ndim >= 2 else v
+        for k, v in sample.extra.items()
+    }  # per-step extras such as ``history_heading`` (A, T_h)
+    return dataclasses.replace(
+        sample,
+        extra=extra,
+        history=sample.history[:, -num_history:],
+        history_valid=sample.history_valid[:, -num_history:],
+        history_time=sample.history_time[-num_history:],
+    )
+
+
+def predict(module: HomeLitModule, batch: Batch) -> tuple[np.ndarray, np.ndarray]:
+    """(B, H, W) heatmaps normalised to sum 1, (B, K, 2) sampled endpoints in metres."""
+    with torch.no_grad():
+        heatmap = module(batch).heatmap.float()  # (B, H, W)
+        assert module.sampler is not None
+        picks = module.sampler(heatmap)
+        endpoints = picks["mr"] if "mr" in picks else next(iter(picks.values()))
+    heat = heatmap / heatmap.sum(dim=(-2, -1), keepdim=True).clamp_min(1e-12)
+    return heat.numpy(), endpoints.numpy()
+
+
+def _extent(grid: Grid) -> tuple[float, float, float, float]:
+    (left, top), (right, bottom) = grid.to_metres(
+        np.array([[-0.5, -0.5], [grid.size_px - 0.5, grid.size_px - 0.5]])
+    )
+    return (left, right, bottom, top)
+
+
+def draw_panel(
+    ax: plt.Axes,
+    item: dict,
+    heat: np.ndarray,
+    endpoints: np.ndarray,
+    module: HomeLitModule,
+    raster_grid: Grid,
+    layout: ChannelLayout,
+    title: str,
+) -> None:
+    """One panel: raster composite, heatmap overlay, endpoints (blue), ground truth (green)."""
+    ax.imshow(composite(item["raster"], layout), extent=_extent(raster_grid))
+    out_grid = Grid(heat.shape[-1], module.output_resolution_m)
+    masked = np.ma.masked_less(heat / max(heat.max(), 1e-12), 0.02)
+    ax.imshow(masked, cmap="autumn_r", alpha=0.75, extent=_extent(out_grid), vmin=0, vmax=1)
+    future, valid = item["future"], item["future_valid"]
+    if valid.any():
+        ax.plot(future[valid, 0], future[valid, 1], "-", color="lime", lw=2, label="ground truth")
+    ax.plot(endpoints[:, 0], endpoints[:, 1], "o", color="deepskyblue", ms=5, mec="k",
+            label="sampled endpoints")  # fmt: skip
+    r = raster_grid.extent_m / 2
+    ax.set(xlim=(-r / 2, r), ylim=(-r * 0.75, r * 0.75), title=title)
+    ax.set_xlabel("x (m)", fontsize=7)
+    ax.tick_params(labelsize=6)
+    ax.title.set_fontsize(8)
+
+
+def qualitative_figure(
+    run_dir: Path, out: Path, scenes: Sequence[int] = (0, 1, 2), av2: Path | None = AV2_SAMPLE
+) -> Path:
+    """Write ``out/fig_qualitative.png``: chosen val scenes and the real AV2 sample scene.
+
+    Args:
+        run_dir: a heatmap training run (config.yaml, checkpoints/).
+        out: report folder.
+        scenes: indices into the run's validation split.
+        av2: the Argoverse 2 sample scenario folder (None: leave it out).
+    """
+    module, cfg = load_module(run_dir)
+    rasterizer = instantiate(cfg.raster)
+    datamodule = instantiate(cfg.datamodule, rasterizer=rasterizer)
+    datamodule.prepare_split("val")
+    ds: CachedSampleDataset = datamodule.dataset("val")
+    chosen = [i for i in scenes if i < len(ds)]
+    items = [ds[i] for i in chosen]
+    titles = [f"val scene {ds.sample(i).seq_id}" for i in chosen]
+    if av2 is not None and av2.is_dir():
+        from home_lab.viz import load_sample
+
+        sample = trim(load_sample("av2", av2, None, 0), int(cfg.data.num_history))
+        items.append(ds.item(sample))
+        titles.append("real Argoverse 2 sample (2 s history, 3 s future)")
+    heat, endpoints = predict(module, collate(items))
+    fig, axes = plt.subplots(1, len(items), figsize=(3.6 * len(items), 3.6), squeeze=False)
+    raster_grid = Grid(rasterizer.shape[-1], float(cfg.raster.resolution_m))
+    for ax, item, h, e, t in zip(axes[0], items, heat, endpoints, titles, strict=True):
+        draw_panel(ax, item, h, e, module, raster_grid, rasterizer.layout, t)
+    axes[0][0].legend(fontsize=6, loc="lower left")
+    path = out / "fig_qualitative.png"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    return path
