@@ -9,6 +9,7 @@ same.
 from __future__ import annotations
 
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 
@@ -36,6 +37,11 @@ def scaled(channels: int, width_mult: float) -> int:
 class CoordConv2d(nn.Module):
     """A 2D convolution whose input gets two extra channels: x and y in [-1, 1].
 
+    Computed without building the (B, C_in + 2, H, W) input: a convolution is linear, so
+    ``conv([x, coords]) = conv_x(x) + conv_c(coords)``, and ``conv_c(coords)`` is the same
+    (1, C_out, H', W') map for the whole batch (zero padding is the same in both forms). The
+    weights live in one ``conv`` of C_in + 2 input channels (the last two are x and y).
+
     Args:
         in_channels: input channels C_in (without the coordinate channels).
         out_channels: output channels C_out.
@@ -58,6 +64,7 @@ class CoordConv2d(nn.Module):
     ) -> None:
         super().__init__()
         self.coord = coord
+        self.in_channels = in_channels
         extra = 2 if coord else 0
         self.conv = nn.Conv2d(
             in_channels + extra, out_channels, kernel_size, stride, padding, bias=bias
@@ -65,14 +72,16 @@ class CoordConv2d(nn.Module):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """(B, C_in, H, W) -> (B, C_out, H', W')."""
-        if self.coord:
-            B, _, H, W = x.shape
-            ys = torch.linspace(-1.0, 1.0, H, device=x.device, dtype=x.dtype)
-            xs = torch.linspace(-1.0, 1.0, W, device=x.device, dtype=x.dtype)
-            grid_y = ys.view(1, 1, H, 1).expand(B, 1, H, W)
-            grid_x = xs.view(1, 1, 1, W).expand(B, 1, H, W)
-            x = torch.cat([x, grid_x, grid_y], dim=1)
-        return self.conv(x)
+        if not self.coord:
+            return self.conv(x)
+        _, _, H, W = x.shape
+        c = self.in_channels
+        w, conv = self.conv.weight, self.conv
+        ys = torch.linspace(-1.0, 1.0, H, device=x.device, dtype=x.dtype)
+        xs = torch.linspace(-1.0, 1.0, W, device=x.device, dtype=x.dtype)
+        grid = torch.stack([xs.view(1, W).expand(H, W), ys.view(H, 1).expand(H, W)])[None]
+        out = F.conv2d(x, w[:, :c], conv.bias, conv.stride, conv.padding)
+        return out + F.conv2d(grid, w[:, c:], None, conv.stride, conv.padding)
 
 
 class CoordConv1d(nn.Module):

@@ -23,6 +23,17 @@ def test_coordconv2d_coordinate_channels() -> None:
     assert plain.conv.in_channels == 1 and conv.conv.in_channels == 3
 
 
+def test_coordconv2d_equals_conv_on_concatenated_coordinates() -> None:
+    torch.manual_seed(0)
+    for stride in (1, 2):
+        conv = CoordConv2d(3, 4, kernel_size=3, stride=stride, padding=1, bias=True)
+        x = torch.randn(2, 3, 7, 6)
+        ys, xs = torch.linspace(-1, 1, 7), torch.linspace(-1, 1, 6)
+        coords = torch.stack(torch.meshgrid(ys, xs, indexing="ij")[::-1])[None].expand(2, 2, 7, 6)
+        ref = conv.conv(torch.cat([x, coords], dim=1))  # the textbook CoordConv
+        torch.testing.assert_close(conv(x), ref, rtol=1e-5, atol=1e-5)
+
+
 def test_coordconv1d_position_channel() -> None:
     conv = CoordConv1d(2, 1, kernel_size=1, padding=0)
     with torch.no_grad():
