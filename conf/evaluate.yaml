@@ -1,0 +1,41 @@
+# Evaluate a trained checkpoint with every sampler on one network pass:
+#   python -m home_lab.evaluate ckpt_path=RUN/checkpoints/last.ckpt sampler=all
+#   python -m home_lab.evaluate ckpt_path=... completion_ckpt=COMPLETION_RUN/checkpoints/last.ckpt
+#   python -m home_lab.evaluate ckpt_path=... split=test submission.format=argoverse1
+# It composes the training config (same groups: data=, raster=, model=, head=, sampler=, ...);
+# the training run's config.yaml next to the checkpoint, when present, supplies the data,
+# raster, model, backbone and head sections (train_config: auto), except those set on the
+# command line. Writes <run dir>/metrics.json (and calibration.png, predictions.npz,
+# submission files when asked).
+defaults:
+  - config
+  - override sampler: all
+  - _self_
+
+task_name: evaluate
+ckpt_path: ???                # the checkpoint to evaluate (constant velocity: any path)
+train_config: auto            # auto: <ckpt>/../../config.yaml if present | null | a path
+completion_ckpt: null         # a model=completion checkpoint; null: the fallback below
+completion_fallback: constant_acceleration   # or linear (see home_lab.evaluation.completion)
+split: val                    # train | val | test
+device: auto                  # auto (cuda if available) | cpu | cuda
+limit_batches: null           # evaluate only the first N batches
+oracle: auto                  # auto: <data.root>/<split>/oracle.h5 on the synthetic world | null | a path
+save_predictions: false       # write predictions.npz (every label's endpoints, trajectories, probabilities)
+evaluation:
+  ks: [1, 6]                  # K of the headline metrics
+  k_max: 10                   # MR_k / minFDE_k for k = 1..k_max
+  probability_radius_m: 2.0   # trajectory probability = heatmap mass within this of its endpoint
+  calibration_label: mr       # sampler whose endpoints the calibration uses
+  calibration_bins: 10
+  step_s: 0.1                 # time between future steps (fallback completion)
+submission:
+  format: null                # null | argoverse1 (h5) | argoverse2 (parquet)
+  sampler: mr                 # which sampler label's forecasts go into it (e.g. fde_L4)
+
+datamodule:
+  augmentation: null          # never augment what is evaluated
+
+hydra:
+  run:
+    dir: runs/${task_name}/${now:%Y-%m-%d_%H-%M-%S}

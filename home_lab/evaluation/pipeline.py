@@ -1,0 +1,201 @@
+"""The evaluation run behind ``python -m home_lab.evaluate``: config -> metrics.json."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from hydra.utils import instantiate
+from omegaconf import DictConfig, OmegaConf
+from torch.utils.data import DataLoader
+
+from home_lab.data.dataset import collate
+from home_lab.evaluation.calibration import reliability_figure
+from home_lab.evaluation.completion import Completion
+from home_lab.evaluation.oracle import OracleForecaster
+from home_lab.evaluation.runner import EvalResult, Evaluator
+from home_lab.evaluation.setup import (
+    git_version,
+    load_completion,
+    load_module,
+    merge_train_config,
+    model_name,
+    train_run_of,
+)
+from home_lab.evaluation.submission import to_city, write_argoverse1, write_argoverse2
+from home_lab.raster.geometry import Grid
+from home_lab.synth.oracle import load_oracle
+from home_lab.train import write_json
+
+SPLITS = ("train", "val", "test")
+FORMATS = ("argoverse1", "argoverse2")
+
+
+def _train_config(cfg: DictConfig, overrides: list[str]) -> Path | None:
+    """Merge the training run's config into ``cfg``; returns the training run dir or None."""
+    ckpt = Path(cfg.ckpt_path)
+    choice = cfg.get("train_config", "auto")
+    if choice is None:
+        return train_run_of(ckpt)
+    path = Path(choice) if choice != "auto" else None
+    if path is None:
+        run = train_run_of(ckpt)
+        path = None if run is None else run / "config.yaml"
+    elif not path.is_file():
+        raise FileNotFoundError(f"train_config: file not found: {path}")
+    if path is not None:
+        train_cfg = OmegaConf.load(path)
+        if not isinstance(train_cfg, DictConfig):
+            raise ValueError(f"train_config: {path} must hold a mapping")
+        merge_train_config(cfg, train_cfg, overrides)
+    return train_run_of(ckpt)
+
+
+def _oracle(cfg: DictConfig, grid: Grid | None) -> OracleForecaster | None:
+    choice = cfg.get("oracle", "auto")
+    if choice is None or grid is None:
+        return None
+    if choice == "auto":
+        if OmegaConf.select(cfg, "data.name") != "synth":
+            return None
+        path = Path(cfg.data.root) / cfg.split / "oracle.h5"
+        if not path.is_file():
+            return None
+    else:
+        path = Path(choice)
+    return OracleForecaster(load_oracle(path), grid)
+
+
+def _device(choice: str) -> torch.device:
+    if choice == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    return torch.device(choice)
+
+
+def _batches(loader: DataLoader, limit: int | None, device: torch.device) -> Any:
+    for i, batch in enumerate(loader):
+        if limit is not None and i >= limit:
+            return
+        if device.type != "cpu":
+            batch.raster, batch.history = batch.raster.to(device), batch.history.to(device)
+            batch.agent_mask = batch.agent_mask.to(device)
+        yield batch
+
+
+def _output_grid(module: Any) -> Grid | None:
+    """The heatmap grid of a heatmap model, else None."""
+    if not module.has_heatmap:
+        return None
+    size = module.model.output_size
+    return Grid(int(size), module.output_resolution_m)
+
+
+def save_predictions(path: Path, result: EvalResult) -> None:
+    """``predictions.npz``: ``<label>__<field>`` arrays (see Evaluator._keep)."""
+    arrays = {
+        f"{label}__{name}": np.concatenate(parts)
+        for label, fields in result.predictions.items()
+        for name, parts in fields.items()
+    }
+    tmp = path.with_name(path.name + ".tmp.npz")
+    np.savez_compressed(tmp, allow_pickle=False, **arrays)  # type: ignore[arg-type]
+    tmp.replace(path)
+
+
+def write_submission(cfg: DictConfig, result: EvalResult, datamodule: Any, run_dir: Path) -> Path:
+    """Write the configured submission file from the kept forecasts."""
+    fmt, label = cfg.submission.format, cfg.submission.sampler
+    kept = result.predictions.get(label)
+    if kept is None:
+        raise ValueError(
+            f"submission.sampler: no forecasts labelled {label!r}; labels: "
+            f"{sorted(result.predictions) or 'none'}"
+        )
+    get = {k: np.concatenate(v) for k, v in kept.items()}
+    city = to_city(get["traj"], get["origin"], get["heading"])
+    ids = [str(s) for s in get["seq_id"]]
+    if fmt == "argoverse1":
+        return write_argoverse1(run_dir / "submission_av1.h5", ids, city, get["prob"])
+    ds = datamodule.dataset(cfg.split)
+    focal = {ds.sample(i).seq_id: ds.sample(i).track_ids[0] for i in range(len(ds))}
+    tracks = [focal[s] for s in ids]
+    return write_argoverse2(run_dir / "submission_av2.parquet", ids, tracks, city, get["prob"])
+
+
+def evaluate(cfg: DictConfig, overrides: list[str]) -> dict[str, Any]:
+    """Run the evaluation of ``cfg``; writes the run dir's files, returns metrics.json."""
+    if cfg.split not in SPLITS:
+        raise ValueError(f"split: expected one of {SPLITS}, got {cfg.split!r}")
+    fmt = cfg.submission.format
+    if fmt is not None and fmt not in FORMATS:
+        raise ValueError(f"submission.format: expected null or one of {FORMATS}, got {fmt!r}")
+    train_run = _train_config(cfg, overrides)
+    run_dir = Path(cfg.run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
+    module = load_module(cfg, Path(cfg.ckpt_path))
+    device = _device(cfg.device)
+    module.to(device)
+    sampler = instantiate(cfg.sampler)
+    ev_cfg = cfg.evaluation
+    completion = Completion(
+        load_completion(cfg.completion_ckpt, cfg.data.num_history, cfg.data.num_future),
+        future_steps=cfg.data.num_future,
+        step_s=ev_cfg.step_s,
+        fallback=cfg.completion_fallback,
+    )
+    datamodule = instantiate(cfg.datamodule, rasterizer=instantiate(cfg.raster))
+    datamodule.prepare_split(cfg.split)
+    loader = DataLoader(
+        datamodule.dataset(cfg.split), batch_size=datamodule.batch_size, shuffle=False,
+        num_workers=datamodule.num_workers, collate_fn=collate,
+    )  # fmt: skip
+    keep = ["*"] if cfg.save_predictions else ([cfg.submission.sampler] if fmt else [])
+    evaluator = Evaluator(
+        module, completion, sampler, ks=list(ev_cfg.ks), k_max=ev_cfg.k_max,
+        probability_radius_m=ev_cfg.probability_radius_m,
+        calibration_label=ev_cfg.calibration_label, calibration_bins=ev_cfg.calibration_bins,
+        oracle=_oracle(cfg, _output_grid(module)), keep=keep,
+    )  # fmt: skip
+    result = evaluator.run(_batches(loader, cfg.limit_batches, device))
+    out = metrics_json(cfg, overrides, module, train_run, completion, result)
+    write_json(run_dir / "metrics.json", out)
+    if result.calibration is not None:
+        reliability_figure(result.calibration, str(run_dir / "calibration.png"))
+    if cfg.save_predictions:
+        save_predictions(run_dir / "predictions.npz", result)
+    if fmt is not None:
+        write_submission(cfg, result, datamodule, run_dir)
+    return out
+
+
+def metrics_json(
+    cfg: DictConfig,
+    overrides: list[str],
+    module: Any,
+    train_run: Path | None,
+    completion: Completion,
+    result: EvalResult,
+) -> dict[str, Any]:
+    """The ``metrics.json`` object (see the contract in home_lab/evaluation/__init__.py)."""
+    return {
+        "kind": "evaluation",
+        "checkpoint": str(cfg.ckpt_path),
+        "train_run": None if train_run is None else str(train_run),
+        "model": model_name(module),
+        "data": str(OmegaConf.select(cfg, "data.name")),
+        "split": str(cfg.split),
+        "num_samples": result.num_samples,
+        "num_labelled": result.num_labelled,
+        "seed": int(cfg.seed),
+        "git": git_version(Path(__file__).resolve().parent),
+        "overrides": list(overrides),
+        "completion": completion.name,
+        "sampler_config": OmegaConf.to_container(cfg.sampler, resolve=True),
+        "samplers": result.samplers,
+        "oracle": result.oracle,
+        "calibration": result.calibration,
+        "nll": result.nll,
+    }

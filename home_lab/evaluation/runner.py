@@ -1,0 +1,225 @@
+"""One network pass over a split; every sampler on the same heatmaps; metrics per sampler.
+
+For each batch the :class:`Evaluator` runs the model once, then, per sampler label
+(:func:`~home_lab.evaluation.sampling.sample_sets`): completes the K endpoints into
+trajectories, weights each by the heatmap mass within ``probability_radius_m`` of its
+endpoint, scores the headline metrics (K = 1, 6) and the MR_k / minFDE_k curve
+(k = 1..K_max); for the calibration it records the expected miss of the ``calibration_label``
+sampler's K endpoints against the observed miss, and the NLL of the true endpoint. A
+regression head has one label, ``regression`` (its modes ranked by probability), the
+constant-velocity baseline one label, ``constant_velocity``. With an oracle (synthetic
+world) the same samplers run on the oracle's heatmaps of the same samples.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+
+from home_lab.evaluation.calibration import endpoint_nll, reliability
+from home_lab.evaluation.completion import Completion
+from home_lab.evaluation.oracle import OracleForecaster
+from home_lab.evaluation.sampling import SampleSets, sample_sets
+from home_lab.evaluation.scoring import Scores, curve_values, headline_values
+from home_lab.lit_module import HomeLitModule
+from home_lab.metrics.functional import MISS_THRESHOLD_M
+from home_lab.models.baseline import ConstantVelocityForecaster
+from home_lab.samplers import Sampler, endpoint_probabilities
+from home_lab.types import Batch
+
+
+@dataclass
+class Forecast:
+    """Forecasts of one label on one batch: endpoints (B, K, 2) m, trajectories
+    (B, K, T_f, 2) m, probabilities (B, K), curve endpoints (B, K_max, 2) m and their
+    probabilities (B, K_max) or None (sampler order), expected miss (B,) or None."""
+
+    ends: torch.Tensor
+    traj: torch.Tensor
+    prob: torch.Tensor
+    curve: torch.Tensor
+    curve_prob: torch.Tensor | None
+    expected_miss: torch.Tensor | None = None
+
+
+@dataclass
+class EvalResult:
+    """What :meth:`Evaluator.run` returns (plain values, see ``metrics.json``)."""
+
+    samplers: dict[str, dict[str, object]]
+    oracle: dict[str, dict[str, object]] | None
+    calibration: dict[str, object] | None
+    nll: float | None
+    num_samples: int
+    num_labelled: int
+    predictions: dict[str, dict[str, list[np.ndarray]]] = field(default_factory=dict)
+
+
+class Evaluator:
+    """Evaluates a trained module with several samplers from one forward pass per batch.
+
+    Args:
+        module: the trained HomeLitModule (eval mode is set here).
+        completion: endpoints -> trajectories.
+        sampler: the sampler(s) for heatmap heads and the oracle (e.g. AllSamplers).
+        ks: K of the headline metrics.
+        k_max: largest k of the MR_k curve.
+        probability_radius_m: disk radius of the trajectory probabilities (paper: 2 m).
+        calibration_label: sampler label whose endpoints the calibration uses.
+        calibration_bins: equal-width bins of the reliability table.
+        oracle: the oracle forecaster (synthetic world), or None.
+        keep: labels whose predictions are kept (for submissions / inspection); "*" = all.
+    """
+
+    def __init__(
+        self,
+        module: HomeLitModule,
+        completion: Completion,
+        sampler: Sampler | None,
+        ks: Sequence[int] = (1, 6),
+        k_max: int = 10,
+        probability_radius_m: float = 2.0,
+        calibration_label: str = "mr",
+        calibration_bins: int = 10,
+        oracle: OracleForecaster | None = None,
+        keep: Sequence[str] = (),
+    ) -> None:
+        if module.has_heatmap and sampler is None:
+            raise ValueError("Evaluator: a heatmap model needs a sampler")
+        if sampler is not None and sampler.k < max(ks):
+            raise ValueError(f"Evaluator: sampler.k = {sampler.k} is below max(ks) = {max(ks)}")
+        self.module, self.completion, self.sampler = module.eval(), completion, sampler
+        self.ks, self.k_max, self.radius_m = tuple(ks), k_max, probability_radius_m
+        self.calibration_label, self.bins = calibration_label, calibration_bins
+        self.oracle, self.keep = oracle, tuple(keep)
+        self.scores, self.oracle_scores = Scores(), Scores()
+        self.expected: list[np.ndarray] = []
+        self.observed: list[np.ndarray] = []
+        self.nll: list[np.ndarray] = []
+        self.kept: dict[str, dict[str, list[np.ndarray]]] = {}
+        self.used_calibration_label = calibration_label
+
+    # --- forecasts ------------------------------------------------------------------------
+
+    def _from_heatmap(
+        self, heat: torch.Tensor, history: torch.Tensor, sets: SampleSets
+    ) -> dict[str, Forecast]:
+        out = {}
+        res = self.module.output_resolution_m
+        for label, picks in sets.picks.items():
+            ep = endpoint_probabilities(heat, picks, res, self.radius_m)
+            traj = self.completion(history, picks)
+            out[label] = Forecast(picks, traj, ep.prob, sets.curve[label], None, ep.miss)
+        return out
+
+    def model_forecasts(self, batch: Batch) -> tuple[dict[str, Forecast], torch.Tensor | None]:
+        """{label: Forecast} of the model on ``batch``, and its heatmap (B, H, W) or None."""
+        model, history = self.module.model, batch.history[:, 0]
+        if isinstance(model, ConstantVelocityForecaster):
+            traj, prob = model(batch.history, batch.agent_mask)
+            return {
+                "constant_velocity": Forecast(traj[:, :, -1], traj, prob, traj[:, :, -1], prob)
+            }, None
+        out = self.module(batch)
+        if out.heatmap_logits is None:
+            assert out.endpoints is not None
+            ends, prob = out.endpoints.float(), out.mode_probabilities
+            traj = self.completion(history, ends)
+            return {"regression": Forecast(ends, traj, prob, ends, prob)}, None
+        assert self.sampler is not None
+        heat = out.heatmap.float()
+        return self._from_heatmap(heat, history, sample_sets(self.sampler, heat, self.k_max)), heat
+
+    def oracle_forecasts(self, batch: Batch) -> tuple[torch.Tensor, dict[str, Forecast]]:
+        """(B,) bool known samples and the oracle's {label: Forecast} on them."""
+        assert self.oracle is not None and self.sampler is not None
+        known, local = self.oracle.local_futures(batch)
+        if not known.any():
+            return known, {}
+        heat = self.oracle.heatmaps(local)
+        sets = sample_sets(self.sampler, heat, self.k_max)
+        out = {}
+        for label, picks in sets.picks.items():
+            ep = endpoint_probabilities(heat, picks, self.sampler.resolution_m, self.radius_m)
+            traj = OracleForecaster.trajectories(local, picks)
+            out[label] = Forecast(picks, traj, ep.prob, sets.curve[label], None, ep.miss)
+        return known, out
+
+    # --- accumulation ---------------------------------------------------------------------
+
+    def _score(
+        self, scores: Scores, fc: dict[str, Forecast], ok: torch.Tensor, fut: torch.Tensor
+    ) -> None:
+        if not ok.any():
+            return
+        for label, f in fc.items():
+            values = headline_values(f.traj[ok], f.prob[ok], fut[ok], self.ks)
+            cp = None if f.curve_prob is None else f.curve_prob[ok]
+            values.update(curve_values(f.curve[ok], fut[ok][:, -1], cp, self.k_max))
+            scores.add(label, values)
+
+    def _keep(self, batch: Batch, fc: dict[str, Forecast], ok: torch.Tensor) -> None:
+        for label, f in fc.items():
+            if "*" not in self.keep and label not in self.keep:
+                continue
+            d = self.kept.setdefault(label, {})
+            for name, v in (
+                ("ends", f.ends),
+                ("traj", f.traj),
+                ("prob", f.prob),
+                ("curve", f.curve),
+            ):
+                d.setdefault(name, []).append(v.detach().cpu().float().numpy())
+            d.setdefault("seq_id", []).append(np.array(batch.seq_id))
+            d.setdefault("origin", []).append(batch.origin.numpy())
+            d.setdefault("heading", []).append(batch.heading.numpy())
+            d.setdefault("future", []).append(batch.future.numpy())
+            d.setdefault("labelled", []).append(ok.numpy())
+
+    @torch.no_grad()
+    def step(self, batch: Batch) -> None:
+        """Evaluate one batch."""
+        ok = batch.has_future.bool() & batch.future_valid[:, -1].bool()
+        fut = batch.future.float()
+        fc, heat = self.model_forecasts(batch)
+        self._score(self.scores, fc, ok, fut)
+        self._keep(batch, fc, ok)
+        label = self.calibration_label if self.calibration_label in fc else next(iter(fc))
+        cal = fc[label]
+        if heat is not None and cal.expected_miss is not None and ok.any():
+            self.used_calibration_label = label
+            miss = (cal.ends - fut[:, None, -1]).norm(dim=-1).min(dim=1).values > MISS_THRESHOLD_M
+            self.expected.append(cal.expected_miss[ok].double().numpy())
+            self.observed.append(miss[ok].double().numpy())
+            res = self.module.output_resolution_m
+            self.nll.append(endpoint_nll(heat[ok], fut[ok][:, -1], res).numpy())
+        if self.oracle is not None:
+            known, ofc = self.oracle_forecasts(batch)
+            self._score(self.oracle_scores, ofc, ok[known], fut[known])
+
+    def run(self, batches: Iterable[Batch]) -> EvalResult:
+        """Evaluate every batch; returns the summary."""
+        n = n_ok = 0
+        for batch in batches:
+            self.step(batch)
+            n += len(batch)
+            n_ok += int((batch.has_future.bool() & batch.future_valid[:, -1].bool()).sum())
+        cal = None
+        if self.expected:
+            cal = reliability(
+                np.concatenate(self.expected), np.concatenate(self.observed), self.bins
+            )
+            cal["sampler"] = self.used_calibration_label
+        oracle = self.oracle_scores.summary() if self.oracle is not None else None
+        return EvalResult(
+            samplers=self.scores.summary(),
+            oracle=oracle or None,
+            calibration=cal,
+            nll=float(np.concatenate(self.nll).mean()) if self.nll else None,
+            num_samples=n,
+            num_labelled=n_ok,
+            predictions=self.kept,
+        )

@@ -1,0 +1,97 @@
+"""Per-sample forecast metrics of one sampler label, and their means over a split.
+
+Headline metrics (Argoverse semantics of :mod:`home_lab.metrics`: top k by probability,
+renormalised; best = smallest FDE; miss = FDE > 2 m): ``minADE_k``, ``minFDE_k``, ``MR_k``
+for k in ``ks`` (1 and 6), and at the largest k ``p_minADE``, ``p_minFDE``,
+``brier_minFDE``, all on the completed trajectories with their heatmap-mass probabilities.
+
+Curve metrics ``MR_k`` / ``minFDE_k`` for k = 1..K_max on endpoints: the first k points in
+the sampler's order (heatmap samplers; see :mod:`home_lab.evaluation.sampling`), or the k
+most probable (models that give probabilities and no order: regression, constant velocity).
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from collections.abc import Sequence
+
+import numpy as np
+import torch
+
+from home_lab.metrics import min_ade, min_fde, miss_rate, p_min_ade, p_min_fde
+from home_lab.metrics.functional import MISS_THRESHOLD_M, brier_min_fde
+
+
+def headline_values(
+    traj: torch.Tensor, prob: torch.Tensor, future: torch.Tensor, ks: Sequence[int] = (1, 6)
+) -> dict[str, torch.Tensor]:
+    """(B,) values of every headline metric.
+
+    Args:
+        traj: (B, K, T_f, 2) trajectories, metres.
+        prob: (B, K) probabilities.
+        future: (B, T_f, 2) ground truth, metres.
+        ks: the k of minADE / minFDE / MR; the probability-aware metrics use the largest.
+    """
+    pred, target, p = traj.double(), future.double(), prob.double().clamp(0.0, 1.0)
+    out: dict[str, torch.Tensor] = {}
+    for k in ks:
+        out[f"minADE_{k}"] = min_ade(pred, target, p, k)
+        out[f"minFDE_{k}"] = min_fde(pred, target, p, k)
+        out[f"MR_{k}"] = miss_rate(pred, target, p, k)
+    k = max(ks)
+    out[f"p_minADE_{k}"] = p_min_ade(pred, target, p, k)
+    out[f"p_minFDE_{k}"] = p_min_fde(pred, target, p, k)
+    out[f"brier_minFDE_{k}"] = brier_min_fde(pred, target, p, k)
+    return out
+
+
+def curve_values(
+    endpoints: torch.Tensor, target_end: torch.Tensor, prob: torch.Tensor | None, k_max: int
+) -> dict[str, torch.Tensor]:
+    """(B,) ``MR_k@{k}`` and ``minFDE_k@{k}`` for k = 1..k_max on endpoints.
+
+    Args:
+        endpoints: (B, K, 2) metres, in the sampler's order.
+        target_end: (B, 2) true endpoint, metres.
+        prob: (B, K) or None; with probabilities the k most probable are scored.
+        k_max: the largest k (k above K keeps all K).
+    """
+    pred = endpoints.double()[:, :, None]  # (B, K, 1, 2)
+    target = target_end.double()[:, None]  # (B, 1, 2)
+    p = None if prob is None else prob.double().clamp(0.0, 1.0)
+    out: dict[str, torch.Tensor] = {}
+    for k in range(1, k_max + 1):
+        fde = min_fde(pred, target, p, k)
+        out[f"minFDE_k@{k}"] = fde
+        out[f"MR_k@{k}"] = (fde > MISS_THRESHOLD_M).double()
+    return out
+
+
+class Scores:
+    """Collects per-sample metric values per label; :meth:`summary` averages them."""
+
+    def __init__(self) -> None:
+        self.values: dict[str, dict[str, list[np.ndarray]]] = defaultdict(lambda: defaultdict(list))
+
+    def add(self, label: str, values: dict[str, torch.Tensor]) -> None:
+        """Append (B,) values of ``label``."""
+        for name, v in values.items():
+            self.values[label][name].append(v.detach().cpu().double().numpy())
+
+    def per_sample(self, label: str) -> dict[str, np.ndarray]:
+        """(N,) values of every metric of ``label``."""
+        return {k: np.concatenate(v) for k, v in self.values[label].items()}
+
+    def summary(self) -> dict[str, dict[str, object]]:
+        """{label: {metric: mean, "MR_k": {"1": ..}, "minFDE_k": {"1": ..}}} as plain floats."""
+        out: dict[str, dict[str, object]] = {}
+        for label in self.values:
+            flat = {k: float(np.mean(v)) if len(v) else float("nan")
+                    for k, v in self.per_sample(label).items()}  # fmt: skip
+            entry: dict[str, object] = {k: v for k, v in flat.items() if "@" not in k}
+            for curve in ("MR_k", "minFDE_k"):
+                pairs = [(int(k.split("@")[1]), v) for k, v in flat.items() if k.startswith(curve)]
+                entry[curve] = {str(k): v for k, v in sorted(pairs)}
+            out[label] = entry
+        return out
