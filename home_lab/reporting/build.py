@@ -1,0 +1,94 @@
+"""Build the whole report: collect runs -> ``out/*.tex``, ``out/fig_*.png``, ``out/README.md``.
+
+    >>> build_report([Path("multirun"), Path("runs")], Path("reports"))  # doctest: +SKIP
+
+``home_lab.demo`` can call it on ``runs/demo`` to end ``make demo`` with a small report.
+"""
+
+from __future__ import annotations
+
+import subprocess
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from home_lab.reporting import figures as figs
+from home_lab.reporting.cells import pick_runs
+from home_lab.reporting.collect import RunRecord, collect_runs
+from home_lab.reporting.readme import render_readme
+from home_lab.reporting.tables import HEATMAP_SWEEPS, TableResult, render_markdown, write_tables
+
+
+@dataclass
+class Report:
+    """What :func:`build_report` wrote."""
+
+    readme: Path
+    tables: dict[str, TableResult]
+    figures: list[figs.Figure]
+    records: list[RunRecord]
+
+
+def code_version(repo: Path | None = None) -> str:
+    """``git describe --always --dirty`` of the code, or ``unknown`` outside a git checkout."""
+    root = repo or Path(__file__).resolve().parents[2]
+    try:
+        out = subprocess.run(
+            ["git", "describe", "--always", "--dirty"],
+            cwd=root, capture_output=True, text=True, timeout=10, check=True,
+        )  # fmt: skip
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    return out.stdout.strip() or "unknown"
+
+
+def qualitative(records: Sequence[RunRecord], out: Path, scenes: Sequence[int]) -> figs.Figure:
+    """The qualitative panels of the first heatmap training run with a checkpoint."""
+    from home_lab.reporting.qualitative import qualitative_figure
+
+    runs = [r for r in pick_runs(records, "heatmap", HEATMAP_SWEEPS) if r.kind == "train"]
+    runs = [r for r in runs if r.ok and any((r.path / "checkpoints").glob("*.ckpt"))]
+    if not runs:
+        return figs.Figure("qualitative", None, "no heatmap training run with a checkpoint")
+    try:
+        path = qualitative_figure(runs[0].path, out, scenes)
+    except (OSError, ValueError, KeyError, RuntimeError) as exc:
+        return figs.Figure("qualitative", None, f"{runs[0].label()}: {type(exc).__name__}: {exc}")
+    return figs.Figure("qualitative", path, None, (runs[0].label(),))
+
+
+def build_report(
+    roots: Sequence[Path],
+    out: Path,
+    with_qualitative: bool = True,
+    scenes: Sequence[int] = (0, 1, 2),
+    report_cmd: str = "python -m home_lab.report",
+) -> Report:
+    """Collect the runs under ``roots`` and write every table, figure and the README to ``out``.
+
+    Args:
+        roots: folders holding run directories (searched recursively).
+        out: report folder (created).
+        with_qualitative: draw the qualitative panels (loads one heatmap checkpoint).
+        scenes: validation scene indices of the qualitative panels.
+        report_cmd: the command recorded in the README.
+    """
+    out.mkdir(parents=True, exist_ok=True)
+    records = collect_runs(list(roots))
+    version = code_version()
+    tables = {t.spec.name: t for t in write_tables(records, out, version)}
+    markdown = {name: render_markdown(t) for name, t in tables.items()}
+    figures = [
+        figs.tradeoff_figure(records, out),
+        figs.modalities_figure(records, out),
+        figs.calibration_figure(records, out),
+        figs.training_figure(records, out),
+    ]
+    if with_qualitative:
+        figures.append(qualitative(records, out, scenes))
+    text = render_readme(tables, markdown, figures, records, report_cmd, version, out)
+    readme = out / "README.md"
+    tmp = readme.with_name(readme.name + ".tmp")
+    tmp.write_text(text)
+    tmp.replace(readme)
+    return Report(readme, tables, figures, records)

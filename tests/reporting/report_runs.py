@@ -1,0 +1,89 @@
+"""Hand-written run directories in the formats of home_lab.train and home_lab.evaluate."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+HEADS = {
+    "heatmap": "home_lab.models.heads.HeatmapHead",
+    "scalar_bottleneck": "home_lab.models.heads.ScalarBottleneckHead",
+    "regression": "home_lab.models.heads.RegressionHead",
+}
+SAMPLERS = ("nms", "kmeans", "mr", *(f"fde_L{i}" for i in range(8)))
+
+
+def write_train_run(
+    run: Path,
+    head: str,
+    sweep: str | None,
+    seed: int,
+    val: dict[str, float] | None,
+    num_modes: int = 6,
+    error: str | None = None,
+) -> Path:
+    """A training run: config.yaml (resolved), metrics.json unless it failed, job_status.json."""
+    run.mkdir(parents=True)
+    head_cfg: dict[str, Any] = {"_target_": HEADS[head], "_partial_": True}
+    if head == "regression":
+        head_cfg["num_modes"] = num_modes
+    cfg = {
+        "seed": seed,
+        "sweep_name": sweep,
+        "data": {"name": "synth"},
+        "head": head_cfg,
+        "model": {"_target_": "home_lab.models.home.HomeModel", "head": head_cfg},
+    }
+    (run / "config.yaml").write_text(yaml.safe_dump(cfg))
+    overrides = [f"head={head}", f"seed={seed}", f"+sweep={sweep}"]
+    status = {"status": "FAILED" if error else "COMPLETED", "error": error, "overrides": overrides}
+    (run / "job_status.json").write_text(json.dumps(status))
+    if error is None:
+        assert val is not None
+        metrics = {"val": {f"val/{k}": v for k, v in val.items()}, "seed": seed,
+                   "overrides": overrides, "best_checkpoint": "", "epochs": 1, "global_step": 2}  # fmt: skip
+        (run / "metrics.json").write_text(json.dumps(metrics))
+    return run
+
+
+def sampler_metrics(rng: np.random.Generator, k_max: int = 10) -> dict[str, Any]:
+    """One sampler's metrics in the evaluation contract, random but plausible."""
+    out: dict[str, Any] = {}
+    for key in ("minADE_1", "minFDE_1", "minADE_6", "minFDE_6", "p_minADE_6", "p_minFDE_6",
+                "brier_minFDE_6"):  # fmt: skip
+        out[key] = float(rng.uniform(0.5, 5.0))
+    out["MR_1"], out["MR_6"] = float(rng.uniform(0.3, 0.7)), float(rng.uniform(0.02, 0.2))
+    mr_k = np.sort(rng.uniform(0.0, 0.7, k_max))[::-1]
+    out["MR_k"] = {str(k + 1): float(v) for k, v in enumerate(mr_k)}
+    out["minFDE_k"] = {str(k + 1): float(v) for k, v in enumerate(np.sort(rng.uniform(0.5, 4, k_max))[::-1])}  # fmt: skip
+    return out
+
+
+def write_eval_run(run: Path, train_run: Path, model: str, seed: int, rng: np.random.Generator,
+                   labels: tuple[str, ...] = SAMPLERS) -> dict[str, Any]:  # fmt: skip
+    """An evaluation run's metrics.json (the evaluation contract); returns it."""
+    run.mkdir(parents=True)
+    metrics = {
+        "kind": "evaluation",
+        "checkpoint": str(train_run / "checkpoints" / "best.ckpt"),
+        "train_run": str(train_run),
+        "model": model,
+        "data": "synth",
+        "split": "val",
+        "num_samples": 40,
+        "seed": seed,
+        "git": "abc1234",
+        "overrides": [f"ckpt_path={train_run}/checkpoints/best.ckpt", "sampler=all"],
+        "samplers": {label: sampler_metrics(rng) for label in labels},
+        "oracle": {label: sampler_metrics(rng) for label in labels},
+        "calibration": {"bins": [0.0, 0.25, 0.5, 0.75, 1.0],
+                        "expected_miss": [0.1, 0.3, 0.6, 0.9],
+                        "observed_miss": [0.12, 0.25, 0.55, 0.95], "count": [10, 12, 8, 10]},
+        "nll": 3.21,
+    }  # fmt: skip
+    (run / "metrics.json").write_text(json.dumps(metrics))
+    return metrics

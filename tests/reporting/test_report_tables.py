@@ -1,0 +1,168 @@
+"""The report from hand-written run directories: LaTeX tables equal to metrics.json."""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from home_lab.report import main as report_main
+from home_lab.report import parse_args
+from home_lab.reporting.collect import ReportError, collect_runs
+from report_runs import write_eval_run, write_train_run
+
+FAIL_MSG = "ValueError: bottleneck_channels must be >= 1, got 0"
+
+
+def parse_tabulars(tex: str) -> list[list[tuple[list[str], list[bool]]]]:
+    """Every tabular of a .tex file as rows of (cell texts, bold flags), headers included."""
+    tables = []
+    for body in re.findall(r"\\begin\{tabular\}\{[^}]*\}(.*?)\\end\{tabular\}", tex, re.S):
+        rows = []
+        for raw in body.split("\\\\"):
+            line = raw.replace("\\hline", "").strip()
+            if not line:
+                continue
+            cells = [c.strip() for c in line.split("&")]
+            bold = [c.startswith("\\textbf{") for c in cells]
+            cells = [re.sub(r"^\\textbf\{(.*)\}$", r"\1", c) for c in cells]
+            rows.append((cells, bold))
+        tables.append(rows)
+    return tables
+
+
+def val(rng: np.random.Generator) -> dict[str, float]:
+    return {"minFDE_1": float(rng.uniform(2, 6)), "MR_1": float(rng.uniform(0.3, 0.8)),
+            "minFDE_6": float(rng.uniform(1, 3)), "MR_6": float(rng.uniform(0.05, 0.4)),
+            "MR_3": float(rng.uniform(0.1, 0.5)), "MR_10": float(rng.uniform(0.0, 0.1))}  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
+    """Table II sweep (one failed job, two heatmap seeds), Table III model + its evaluation,
+    and a modalities sweep."""
+    rng = np.random.default_rng(0)
+    root = tmp_path_factory.mktemp("runs")
+    t2 = root / "multirun" / "table2_output" / "2026-01-01_00-00-00"
+    out: dict[str, Any] = {"root": root, "t2": {}}
+    out["t2"]["regression"] = [val(rng)]
+    write_train_run(t2 / "0", "regression", "table2_output", 0, out["t2"]["regression"][0])
+    write_train_run(t2 / "1", "scalar_bottleneck", "table2_output", 0, None, error=FAIL_MSG)
+    out["t2"]["heatmap"] = [val(rng), val(rng)]
+    write_train_run(t2 / "2", "heatmap", "table2_output", 0, out["t2"]["heatmap"][0])
+    write_train_run(t2 / "3", "heatmap", "table2_output", 1, out["t2"]["heatmap"][1])
+    t3 = write_train_run(root / "multirun" / "table3_sampling" / "x" / "0", "heatmap",
+                         "table3_sampling", 0, val(rng))  # fmt: skip
+    out["eval"] = write_eval_run(root / "runs" / "evaluate" / "e0", t3, "heatmap", 0, rng)
+    out["modalities"] = {}
+    for j, k in enumerate((1, 3, 6, 10)):
+        out["modalities"][k] = val(rng)
+        write_train_run(root / "multirun" / "modalities" / "m" / str(j), "regression",
+                        "modalities", 0, out["modalities"][k], num_modes=k)  # fmt: skip
+    report_main([f"runs={root / 'multirun'},{root / 'runs'}", f"out={root / 'reports'}",
+                 "qualitative=false"])  # fmt: skip
+    return out
+
+
+def printed(key: str, value: float) -> float:
+    """The paper's print format: MR in percent with 1 decimal, distances with 2."""
+    return round(100 * value, 1) if key.startswith("MR") else round(value, 2)
+
+
+def check_rows(
+    rows: list[tuple[list[str], list[bool]]], labels: list[list[str]], keys: list[str],
+    expected: list[dict[str, float] | None],
+) -> None:  # fmt: skip
+    body = rows[-len(labels) :]
+    assert [cells[: len(lab)] for (cells, _), lab in zip(body, labels)] == labels
+    columns = np.array([[printed(k, e[k]) if e else np.inf for k in keys] for e in expected])
+    best = columns.min(axis=0)
+    for r, ((cells, bold), lab) in enumerate(zip(body, labels)):
+        values = cells[len(lab) :]
+        for c, key in enumerate(keys):
+            if expected[r] is None:
+                assert values[c] == "--" and not bold[len(lab) + c]
+            else:
+                assert float(values[c]) == pytest.approx(columns[r, c], abs=1e-9), (lab, key)
+                assert bold[len(lab) + c] == (columns[r, c] == best[c]), (lab, key)
+
+
+def test_table2_rows_numbers_bold_and_missing_cell(runs: dict[str, Any]) -> None:
+    tex = (runs["root"] / "reports" / "table2_output.tex").read_text()
+    ours, paper = parse_tabulars(tex)
+    keys = ["minFDE_1", "MR_1", "minFDE_6", "MR_6"]
+    heat = {k: float(np.mean([v[k] for v in runs["t2"]["heatmap"]])) for k in keys}
+    labels = [["Scalar", "Regression"], ["Scalar", "Heatmap"], ["Image", "Heatmap"]]
+    check_rows(ours, labels, keys, [runs["t2"]["regression"][0], None, heat])
+    assert ours[0][0][:2] == ["Bottleneck", "Output"]
+    # the failed job's reason is in the file, the paper's values in the second table
+    assert FAIL_MSG.split(":")[1].strip() in tex
+    assert [c[2:] for c, _ in paper[-3:]] == [
+        ["3.81", "61.7", "1.26", "13.0"], ["3.07", "51.9", "1.30", "8.0"],
+        ["3.02", "50.7", "1.28", "6.8"],
+    ]  # fmt: skip
+    assert "% Generated by `python -m home_lab.report` (code " in tex
+    assert "seed=1" in tex and "sweep=table2_output" in tex
+
+
+def test_table3_and_table1_from_the_evaluation(runs: dict[str, Any]) -> None:
+    reports = runs["root"] / "reports"
+    samplers = runs["eval"]["samplers"]
+    ours, paper = parse_tabulars((reports / "table3_sampling.tex").read_text())
+    keys = ["minFDE_1", "MR_1", "minFDE_6", "MR_6"]
+    labels = [["Pixel ranking with NMS"], ["KMeans"], ["Ours (MR)"], ["Ours (FDE L=6)"]]
+    check_rows(ours, labels, keys, [samplers[s] for s in ("nms", "kmeans", "mr", "fde_L6")])
+    assert paper[-1][0][1:] == ["3.01", "50.5", "1.16", "7.4"]
+    assert paper[-1][1][1:] == [True, True, True, False]  # the paper's bold: best per column
+    ours, _ = parse_tabulars((reports / "table1.tex").read_text())
+    keys = ["minADE_1", "minFDE_1", "MR_1", "minADE_6", "minFDE_6", "p_minADE_6",
+            "p_minFDE_6", "MR_6"]  # fmt: skip
+    labels = [["Ours-HOME (FDE L=4)"], ["Ours-HOME (MR)"]]
+    check_rows(ours, labels, keys, [samplers["fde_L4"], samplers["mr"]])
+    assert "git abc1234" in (reports / "table1.tex").read_text()
+
+
+def test_readme_figures_and_expectations(runs: dict[str, Any]) -> None:
+    reports = runs["root"] / "reports"
+    text = (reports / "README.md").read_text()
+    for name in ("fig_tradeoff.png", "fig_modalities.png", "fig_calibration.png"):
+        assert (reports / name).stat().st_size > 1000
+        assert f"]({name})" in text
+    assert "fig_training" not in text or (reports / "fig_training.png").exists()
+    assert FAIL_MSG in text  # the failed job, with its reason
+    s = runs["eval"]["samplers"]
+    fde = [s[f"fde_L{i}"]["minFDE_6"] for i in range(8)]
+    lower = sum(b < a for a, b in zip(fde[:-1], fde[1:]))
+    assert f"{lower}/7 steps lower minFDE_6" in text
+    mr6 = [s[k]["MR_6"] for k in ("nms", "kmeans", "mr", "fde_L6")]
+    verdict = "holds" if mr6[2] == min(mr6) else "does not hold"
+    assert f"lowest MR_6 of the four: **{verdict}**" in text
+    oracle_mr6 = runs["eval"]["oracle"]["mr"]["MR_6"]
+    assert f"{100 * oracle_mr6:.1f}" in text.split("against the oracle")[1]
+
+
+def test_collect_links_evaluations_and_reads_failures(runs: dict[str, Any]) -> None:
+    records = collect_runs([runs["root"] / "multirun", runs["root"] / "runs"])
+    failed = [r for r in records if r.status == "failed"]
+    assert [(r.model, r.error) for r in failed] == [("scalar_bottleneck", FAIL_MSG)]
+    t3 = [r for r in records if r.sweep == "table3_sampling" and r.kind == "train"]
+    assert len(t3) == 1 and len(t3[0].evaluations) == 1
+    modes = sorted(r.num_modes for r in records if r.sweep == "modalities")
+    assert modes == [1, 3, 6, 10]
+
+
+def test_bad_inputs_name_the_file_and_field(tmp_path: Path) -> None:
+    run = tmp_path / "bad"
+    run.mkdir()
+    (run / "metrics.json").write_text("{not json")
+    with pytest.raises(ReportError, match=str(run / "metrics.json")):
+        collect_runs([tmp_path])
+    with pytest.raises(ValueError, match="key in"):
+        parse_args(["outdir=x"])
+    with pytest.raises(ValueError, match="qualitative"):
+        parse_args(["qualitative=maybe"])
+    json.dumps(parse_args(["out=r"]))  # plain strings
