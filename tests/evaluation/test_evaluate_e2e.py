@@ -1,0 +1,169 @@
+"""End to end: a tiny world, a few training steps, ``evaluate`` with every sampler, the
+metrics.json contract, numpy recomputation from the saved predictions, submissions."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import h5py
+import numpy as np
+import pandas as pd
+import pytest
+from hydra import compose, initialize_config_dir
+from omegaconf import DictConfig
+
+from home_lab.evaluation.pipeline import evaluate
+from home_lab.train import train
+
+CONF = Path(__file__).parents[2] / "conf"
+LABELS = {"nms", "kmeans", "mr", *(f"fde_L{i}" for i in range(8))}
+HEADLINE = {"minADE_1", "minFDE_1", "MR_1", "minADE_6", "minFDE_6", "MR_6", "p_minADE_6",
+            "p_minFDE_6", "brier_minFDE_6"}  # fmt: skip
+CONTRACT = {"kind", "checkpoint", "train_run", "model", "data", "split", "num_samples", "seed",
+            "git", "overrides", "samplers", "oracle", "calibration", "nll", "completion"}  # fmt: skip
+
+
+def compose_cfg(name: str, overrides: list[str]) -> DictConfig:
+    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+        return compose(name, overrides=overrides)
+
+
+def common(root: Path, run: Path) -> list[str]:
+    return [
+        f"work_dir={root}", f"run_dir={run}", f"data.root={root}/synth",
+        "data.generate.n_train=8", "data.generate.n_val=8", "data.generate.n_test=3",
+        "data.generate.oracle_rollouts=16", "data.generate.workers=1",
+        "data.preprocess.workers=1", "datamodule.num_workers=0", "datamodule.batch_size=4",
+    ]  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
+    """(world root, checkpoint) of a heatmap model trained for 2 steps, width 1/8."""
+    root = tmp_path_factory.mktemp("e2e")
+    run = root / "train"
+    extra = ["model.width_mult=0.125", "trainer.max_epochs=1", "+trainer.limit_train_batches=2",
+             "+trainer.enable_progress_bar=false", "+trainer.enable_model_summary=false"]  # fmt: skip
+    train(compose_cfg("config", common(root, run) + extra))
+    return root, run / "checkpoints" / "last.ckpt"
+
+
+def run_eval(root: Path, name: str, overrides: list[str]) -> dict[str, Any]:
+    run = root / name
+    over = common(root, run) + overrides
+    out = evaluate(compose_cfg("evaluate", over), over)
+    on_disk = json.loads((run / "metrics.json").read_text())
+    assert on_disk == json.loads(json.dumps(out))
+    return on_disk
+
+
+def check_sampler_entry(entry: dict[str, Any]) -> None:
+    assert HEADLINE <= set(entry)
+    for key in HEADLINE:
+        assert isinstance(entry[key], float) and math.isfinite(entry[key])
+    for curve in ("MR_k", "minFDE_k"):
+        assert set(entry[curve]) == {str(k) for k in range(1, 11)}
+    mr = [entry["MR_k"][str(k)] for k in range(1, 11)]
+    fde = [entry["minFDE_k"][str(k)] for k in range(1, 11)]
+    assert all(0.0 <= m <= 1.0 for m in mr)
+    assert all(a >= b for a, b in zip(mr, mr[1:], strict=False))  # non-increasing in k
+    assert all(a >= b - 1e-9 for a, b in zip(fde, fde[1:], strict=False))
+
+
+def numpy_metrics(pred: dict[str, np.ndarray], label: str) -> dict[str, float]:
+    """Argoverse metrics written out again in numpy from predictions.npz."""
+    ok = pred[f"{label}__labelled"]
+    traj, prob = pred[f"{label}__traj"][ok], pred[f"{label}__prob"][ok].astype(np.float64)
+    fut, curve = pred[f"{label}__future"][ok], pred[f"{label}__curve"][ok]
+    rows: dict[str, list[float]] = {}
+    for b in range(len(traj)):
+        for k in (1, 6):
+            keep = np.argsort(-prob[b], kind="stable")[:k]
+            fde = np.linalg.norm(traj[b, keep, -1] - fut[b, -1], axis=-1)
+            j = int(np.argmin(fde))
+            ade = np.linalg.norm(traj[b, keep[j]] - fut[b], axis=-1).mean()
+            rows.setdefault(f"minFDE_{k}", []).append(fde[j])
+            rows.setdefault(f"minADE_{k}", []).append(ade)
+            rows.setdefault(f"MR_{k}", []).append(float(fde[j] > 2.0))
+        p = prob[b, keep[j]] / prob[b, keep].sum()
+        rows.setdefault("brier_minFDE_6", []).append(fde[j] + (1 - p) ** 2)
+        rows.setdefault("p_minFDE_6", []).append(fde[j] + min(-np.log(p), -np.log(0.05)))
+        d = np.linalg.norm(curve[b] - fut[b, -1], axis=-1)
+        for k in range(1, 11):
+            rows.setdefault(f"MR_k@{k}", []).append(float(d[:k].min() > 2.0))
+    return {k: float(np.mean(v)) for k, v in rows.items()}
+
+
+def test_evaluate_all_samplers(trained: tuple[Path, Path]) -> None:
+    root, ckpt = trained
+    m = run_eval(root, "eval", [f"ckpt_path={ckpt}", "sampler=all", "save_predictions=true"])
+    assert CONTRACT <= set(m)
+    assert (m["kind"], m["model"], m["data"], m["split"]) == ("evaluation", "heatmap", "synth", "val")
+    assert m["train_run"] == str(ckpt.parent.parent) and m["completion"] == "constant_acceleration"
+    assert m["num_samples"] == 8 and m["seed"] == 0
+    assert set(m["samplers"]) == LABELS and set(m["oracle"]) == LABELS
+    for entry in [*m["samplers"].values(), *m["oracle"].values()]:
+        check_sampler_entry(entry)
+    assert m["samplers"]["fde_L0"] == m["samplers"]["mr"]
+    assert m["oracle"]["mr"]["MR_6"] <= m["samplers"]["mr"]["MR_6"]
+    cal = m["calibration"]
+    assert len(cal["bins"]) == 11 and sum(cal["count"]) == m["num_labelled"] == 8
+    assert math.isfinite(m["nll"]) and m["nll"] > 0
+    pred = dict(np.load(root / "eval" / "predictions.npz"))
+    for label in ("mr", "fde_L6", "kmeans"):
+        ref = numpy_metrics(pred, label)
+        got = m["samplers"][label]
+        for key, value in ref.items():
+            if key.startswith("MR_k@"):
+                assert got["MR_k"][key.split("@")[1]] == pytest.approx(value, abs=1e-9)
+            else:
+                assert got[key] == pytest.approx(value, rel=1e-5, abs=1e-6), key
+
+
+def last_observed(root: Path, folder: str) -> dict[str, np.ndarray]:
+    """City position of the AGENT at its 20th step, from the CSVs."""
+    out = {}
+    for path in sorted((root / "synth" / folder / "data").glob("*.csv")):
+        df = pd.read_csv(path)
+        agent = df[df.OBJECT_TYPE == "AGENT"].sort_values("TIMESTAMP")
+        out[path.stem] = agent[["X", "Y"]].to_numpy()[19]
+    return out
+
+
+def test_test_split_submissions(trained: tuple[Path, Path]) -> None:
+    root, ckpt = trained
+    base = [f"ckpt_path={ckpt}", "split=test", "submission.sampler=fde_L4"]
+    m = run_eval(root, "sub1", [*base, "submission.format=argoverse1"])
+    assert m["samplers"] == {} and m["num_labelled"] == 0 and m["num_samples"] == 3
+    with h5py.File(root / "sub1" / "submission_av1.h5", "r") as f:
+        rows = f["argoverse_forecasting"][()]
+    start = last_observed(root, "test_obs")  # the test split's CSVs (observed part only)
+    assert len(start) == 3
+    assert rows.shape == (3 * 6 * 30, 4)
+    for sid, pos in start.items():
+        mine = rows[rows[:, 0] == int(sid)]
+        assert len(mine) == 6 * 30 and mine[::30, 3].sum() == pytest.approx(1.0)
+        first = mine[::30, 1:3]  # first future point of every trajectory, city frame
+        assert np.linalg.norm(first - pos, axis=-1).max() < 5.0
+    run_eval(root, "sub2", [*base, "submission.format=argoverse2"])
+    df = pd.read_parquet(root / "sub2" / "submission_av2.parquet")
+    assert len(df) == 18 and set(df.scenario_id) == set(start)
+    assert np.allclose(df.groupby("scenario_id").probability.sum(), 1.0)
+    for sid, group in df.groupby("scenario_id"):
+        x0 = np.array([t[0] for t in group.predicted_trajectory_x])
+        y0 = np.array([t[0] for t in group.predicted_trajectory_y])
+        assert np.hypot(x0 - start[sid][0], y0 - start[sid][1]).max() < 5.0
+
+
+def test_constant_velocity_and_bad_options(trained: tuple[Path, Path]) -> None:
+    root, _ = trained
+    m = run_eval(root, "cv", ["ckpt_path=none", "model=constant_velocity", "train_config=null"])
+    assert set(m["samplers"]) == {"constant_velocity"} and m["model"] == "constant_velocity"
+    assert m["calibration"] is None and m["nll"] is None
+    check_sampler_entry(m["samplers"]["constant_velocity"])
+    over = common(root, root / "bad") + ["ckpt_path=none", "model=constant_velocity", "split=dev"]
+    with pytest.raises(ValueError, match="split"):
+        evaluate(compose_cfg("evaluate", over), over)
