@@ -81,3 +81,18 @@ def test_sequence_regenerates_alone(world: SynthWorld) -> None:
     alone = simulate_batch(world, "val", [2])[0]
     np.testing.assert_array_equal(batch[2].positions, alone.positions)
     np.testing.assert_array_equal(batch[2].slots, alone.slots)
+
+
+def test_cli_writes_the_layout(tmp_path: Path) -> None:
+    """``python -m home_lab.synth out=... n_train=...`` (Hydra) writes the official layout."""
+    import subprocess
+    import sys
+
+    out = tmp_path / "cli"
+    cmd = [sys.executable, "-m", "home_lab.synth", f"out={out}", "n_train=2", "n_val=2",
+           "n_test=1", "seed=5", "oracle_rollouts=4", "workers=1", "progress=false"]  # fmt: skip
+    res = subprocess.run(cmd, capture_output=True, text=True, check=True)
+    assert "oracle report" in res.stdout and "multimodal_share" in res.stdout
+    assert len(list((out / "train/data").glob("*.csv"))) == 2
+    assert len(list((out / "test_obs/data").glob("*.csv"))) == 1
+    assert (out / "val/oracle.h5").is_file() and (out / "map_files").is_dir()
