@@ -138,26 +138,40 @@ def _conflicting(
     tab: LaneTable,
     conn: np.ndarray,
     who: tuple[np.ndarray, np.ndarray],
-    mask: np.ndarray,
+    others: np.ndarray,
     rear_s: np.ndarray,
+    rem: np.ndarray | None = None,
 ) -> np.ndarray:
-    """(n,) bool: vehicle ``(b[k], i[k])`` may take a connector that conflicts with one that a
-    masked vehicle holds and has not yet cleared.
+    """(n,) bool: vehicle ``(b[k], i[k])`` may take a connector that conflicts with one that
+    another vehicle of ``others`` in its world holds and has not yet cleared.
+
+    Only (vehicle, other) pairs of the same world are formed, so the cost follows the number
+    of such pairs, not n x V.
 
     Args:
         tab: lane table.
         conn: (B, V, S) connectors per vehicle.
         who: world and slot arrays (n,) of the vehicles in question.
-        mask: (n, V) bool, the other vehicles that count for each.
+        others: (B, V) bool, the vehicles that count.
         rear_s: (B, V) arc length of each vehicle's rear on its connector (-inf outside one).
+        rem: (B, V) distance to the stop line; if given, only others nearer their line (ties:
+            lower slot) count (new requests: the nearest goes first).
     """
     b, i = who
-    mine = conn[b, i][:, None, :, None]  # (n, 1, S, 1)
-    theirs = conn[b][:, :, None, :]  # (n, V, 1, S)
-    clear_at = tab.conflict_s[theirs, mine]  # (n, V, S, S)
-    hit = (clear_at > rear_s[b][:, :, None, None]).any((-1, -2))  # (n, V)
-    hit[np.arange(len(i)), i] = False
-    return (hit & mask).any(-1)
+    ob, oi = np.nonzero(others)  # sorted by world
+    counts = np.bincount(ob, minlength=conn.shape[0])
+    starts = np.cumsum(counts) - counts
+    per = counts[b]
+    q = np.repeat(np.arange(len(b)), per)  # pair -> vehicle in question
+    o = starts[b][q] + (np.arange(len(q)) - np.repeat(np.cumsum(per) - per, per))
+    jb, ji, qb, qi = ob[o], oi[o], b[q], i[q]
+    valid = ji != qi
+    if rem is not None:
+        rj, ri = rem[jb, ji], rem[qb, qi]
+        valid &= (rj < ri) | ((rj == ri) & (ji < qi))
+    clear_at = tab.conflict_s[conn[jb, ji][:, :, None], conn[qb, qi][:, None, :]]  # (P, S, S)
+    hit = valid & (clear_at > rear_s[jb, ji][:, None, None]).any((-1, -2))
+    return np.bincount(q[hit], minlength=len(b)) > 0
 
 
 def junction_wait(st: SimState, tab: LaneTable) -> np.ndarray:
@@ -185,15 +199,12 @@ def junction_wait(st: SimState, tab: LaneTable) -> np.ndarray:
     ab, ai = np.nonzero(asking)
     if len(ab) == 0:
         return req & ~st.granted
-    ok = ~_conflicting(tab, conn, (ab, ai), holds[ab], rear)
+    ok = ~_conflicting(tab, conn, (ab, ai), holds, rear)
     cand = np.zeros_like(req)
     cand[ab, ai] = ok
     b, i = np.nonzero(cand)
     if len(b):
-        remi, remj = rem[b, i][:, None], rem[b]
-        idx = np.arange(st.shape[1])[None]
-        earlier = (remj < remi) | ((remj == remi) & (idx < i[:, None]))
-        beaten = _conflicting(tab, conn, (b, i), cand[b] & earlier, rear)
+        beaten = _conflicting(tab, conn, (b, i), cand, rear, rem)
         st.granted[b[~beaten], i[~beaten]] = True
     return req & ~st.granted
 
