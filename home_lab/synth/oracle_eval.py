@@ -9,11 +9,13 @@ MR-optimal greedy choice on the samples), which is what :func:`oracle_metrics` s
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 from typing import Final
 
 import numpy as np
 import pandas as pd
+import torch
 from scipy.cluster.hierarchy import fcluster, linkage
 from scipy.ndimage import gaussian_filter
 
@@ -149,12 +151,16 @@ def sampler_metrics(
     grid: Grid = PAPER_OUTPUT_GRID,
     num_history: int = AV1_HISTORY_STEPS,
     batch: int = 32,
+    sampler: Callable[[torch.Tensor, int, float], torch.Tensor] | None = None,
 ) -> dict[str, float]:
-    """Oracle MR_k / minFDE_k with the project's MR sampler applied to the oracle heatmap.
+    """Oracle MR_k / minFDE_k with a project sampler applied to the oracle heatmap.
 
     The heatmap of each sequence is :func:`endpoint_heatmap` on ``grid`` in the target frame
     (origin: last observed position, heading: the last observed 0.2 s of motion); the first
-    k picks of :func:`home_lab.samplers.mr_sample` (greedy, in pick order) are the k forecasts.
+    k picks of the sampler (default :func:`home_lab.samplers.mr_sample`, greedy, in pick
+    order; any ``(heatmap (B, H, W), k, resolution_m) -> (B, k, 2)`` function, e.g. the FDE
+    sampler via ``functools.partial``) are the k forecasts; an unordered sampler is run once
+    per k instead.
 
     Args:
         oracle: seq_id -> (R, T_f, 2) oracle futures.
@@ -163,14 +169,15 @@ def sampler_metrics(
         grid: output grid of the model (default: the paper's 288 px at 0.5 m).
         num_history: observed steps T_h.
         batch: heatmaps per sampler call.
+        sampler: the sampler (None: the MR sampler, whose picks are in greedy order).
 
     Returns:
         ``sampler_MR_k`` and ``sampler_minFDE_k`` for each k.
     """
-    import torch
-
     from home_lab.samplers import mr_sample
 
+    ordered = sampler is None
+    fn = mr_sample if sampler is None else sampler
     ids = [i for i in oracle if i in tracks]
     res: dict[str, list[float]] = {}
     for lo in range(0, len(ids), batch):
@@ -186,12 +193,16 @@ def sampler_metrics(
                 for i, (o, h) in zip(chunk, frames, strict=True)
             ]
         )
-        picks = mr_sample(torch.from_numpy(heat), max(ks), grid.resolution_m).double().numpy()
-        for i, (o, h), p in zip(chunk, frames, picks, strict=True):
-            d = np.linalg.norm(p - to_target_frame(tracks[i][-1], o, h), axis=-1)
+        hm = torch.from_numpy(heat)
+        picks = {k: fn(hm, max(ks) if ordered else k, grid.resolution_m).double().numpy()
+                 for k in ([max(ks)] if ordered else ks)}  # fmt: skip
+        for n, (i, (o, h)) in enumerate(zip(chunk, frames, strict=True)):
+            gt = to_target_frame(tracks[i][-1], o, h)
             for k in ks:
-                res.setdefault(f"sampler_MR_{k}", []).append(float(d[:k].min() > MISS_THRESHOLD_M))
-                res.setdefault(f"sampler_minFDE_{k}", []).append(float(d[:k].min()))
+                p = picks[max(ks)][n, :k] if ordered else picks[k][n]
+                d = float(np.linalg.norm(p - gt, axis=-1).min())
+                res.setdefault(f"sampler_MR_{k}", []).append(float(d > MISS_THRESHOLD_M))
+                res.setdefault(f"sampler_minFDE_{k}", []).append(d)
     return {k: float(np.mean(v)) for k, v in res.items()}
 
 

@@ -150,3 +150,23 @@ def test_project_mr_sampler_on_the_oracle_heatmap() -> None:
     m = sampler_metrics({"hit": fut, "miss": fut}, {"hit": hit, "miss": miss}, ks=(1,), grid=grid)
     assert m["sampler_MR_1"] == 0.5  # one of the two sequences misses
     assert 3.0 < m["sampler_minFDE_1"] < 4.0  # (~0.2 + ~7) / 2
+
+
+def test_any_sampler_on_the_oracle_heatmap() -> None:
+    """Another sampler (here FDE with L = 2, unordered) is run once per k."""
+    from functools import partial
+
+    from home_lab.samplers import fde_sample
+    from home_lab.synth.oracle_eval import sampler_metrics
+
+    grid = Grid(64, 0.5)
+    track = np.stack([np.linspace(0.0, 20.0, 50), np.zeros(50)], axis=1)
+    rng = np.random.default_rng(1)
+    ends = np.concatenate(
+        [rng.normal([10.0, 0.0], 0.2, (40, 2)), rng.normal([8.0, 8.0], 0.2, (24, 2))]
+    )
+    fut = np.repeat(ends[:, None], 30, axis=1)
+    track[-1] = [8.0, 8.0]  # the smaller mode happened
+    m = sampler_metrics({"a": fut}, {"a": track}, ks=(1, 2), grid=grid,
+                        sampler=partial(fde_sample, iterations=2))  # fmt: skip
+    assert m["sampler_MR_1"] == 1.0 and m["sampler_MR_2"] == 0.0
