@@ -214,6 +214,9 @@ def lane_change_safe(
 ) -> np.ndarray:
     """(B, V) bool: the gaps in ``target`` lane around ``s_new`` are acceptable.
 
+    Vehicles on the target lane, on its (unique) successor and on its (unique) predecessor
+    count, at their distance along that chain.
+
     Args:
         st: state.
         tab: lane table.
@@ -222,11 +225,20 @@ def lane_change_safe(
         asking: (B, V) bool, vehicles that want to change.
     """
     occ, ghost = occupancy(st, tab)
-    ti = np.where(asking, target, _NONE_I)[:, :, None]
-    on = (occ[:, None, :] == ti) | (ghost[:, None, :] == ti)
-    dg = st.s[:, None, :] - s_new[:, :, None]
+    oj, gj, sj = occ[:, None, :], ghost[:, None, :], st.s[:, None, :]
+    tsafe = np.maximum(target, 0)
+    nxt, prv = tab.single_succ[tsafe], tab.single_pred[tsafe]
     half = (st.veh_len[:, None, :] + st.veh_len[:, :, None]) / 2
     vi, vj = st.v[:, :, None], st.v[:, None, :]
-    ahead_bad = on & (dg >= 0) & (dg < half + np.maximum(6.0, 0.8 * vi + 2.0 * (vi - vj)))
-    behind_bad = on & (dg < 0) & (-dg < half + np.maximum(6.0, 1.2 * vj + 2.0 * (vj - vi)))
-    return asking & ~(ahead_bad | behind_bad).any(-1)
+    bad = np.zeros(oj.shape[:1] + (st.shape[1], st.shape[1]), bool)
+    chain = (
+        (target, sj - s_new[:, :, None]),
+        (nxt, sj + (tab.length[tsafe] - s_new)[:, :, None]),
+        (prv, sj - (tab.length[np.maximum(prv, 0)] + s_new)[:, :, None]),
+    )
+    for lanes, dg in chain:
+        li = np.where(asking & (lanes >= 0), lanes, _NONE_I)[:, :, None]
+        on = (oj == li) | (gj == li)
+        bad |= on & (dg >= 0) & (dg < half + np.maximum(6.0, 0.8 * vi + 2.0 * (vi - vj)))
+        bad |= on & (dg < 0) & (-dg < half + np.maximum(6.0, 1.2 * vj + 2.0 * (vj - vi)))
+    return asking & ~bad.any(-1)

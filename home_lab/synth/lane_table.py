@@ -39,6 +39,7 @@ class LaneTable:
         succ: (L, S) successor lanes, -1 padded; n_succ (L,) their count.
         succ_cum_w: (L, S) cumulative route-choice probabilities (1.0 at the last real entry).
         single_succ: (L,) the successor if there is exactly one, else -1.
+        single_pred: (L,) the predecessor if there is exactly one, else -1.
         fork_parent: (L,) the predecessor if it is unique and forks (>= 2 successors), else -1.
         merge_into: (L,) bool, the lane has two or more predecessors (traffic merges into it).
         left, right: (L,) neighbour lanes or -1.
@@ -67,6 +68,7 @@ class LaneTable:
     n_succ: np.ndarray
     succ_cum_w: np.ndarray
     single_succ: np.ndarray
+    single_pred: np.ndarray
     fork_parent: np.ndarray
     merge_into: np.ndarray
     left: np.ndarray
@@ -229,6 +231,13 @@ def build_lane_table(networks: list[RoadNetwork]) -> LaneTable:
         n_succ=n_succ,
         succ_cum_w=cum_w,
         single_succ=single,
+        single_pred=np.array(
+            [
+                glob(int(city[g]), ln.predecessors[0]) if len(ln.predecessors) == 1 else -1
+                for g, ln in enumerate(lanes)
+            ],
+            np.int64,
+        ),  # fmt: skip
         fork_parent=fork_parent,
         merge_into=np.array([len(ln.predecessors) >= 2 for ln in lanes]),
         left=np.array(arrays["left"], np.int64),

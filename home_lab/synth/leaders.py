@@ -6,7 +6,9 @@ Each vehicle is entered on the lanes it blocks, at a coordinate along that lane:
   while it is half-way through a lane change (a *ghost*);
 * the lane it merges into at ``s - length`` (negative: before the merge point), while within
   :data:`MERGE_ZONE_M` of it, so merging vehicles order themselves like a zipper;
-* the sibling branches of a fork at ``s`` while within :data:`FORK_ZONE_M` of its start.
+* the sibling branches of a fork at ``s`` while within :data:`FORK_ZONE_M` of its start;
+* the shoulder of its lane (a virtual lane ``lane + L``) while pulling over or parked, where
+  only other vehicles pulling over or parked look, so they queue on the shoulder too.
 
 After one sort of all entries by ``(world, lane, coordinate)``, each vehicle's leader on a lane
 is the first entry past its own coordinate there, found by a binary search: on its own lane
@@ -21,7 +23,7 @@ import numpy as np
 
 from home_lab.synth.interactions import FORK_ZONE_M, GHOST_D_M, MERGE_ZONE_M, OCCUPY_D_M
 from home_lab.synth.lane_table import KEY_STRIDE, LaneTable
-from home_lab.synth.state import SimState
+from home_lab.synth.state import MODE_DRIVE, SimState
 
 _Group = tuple[np.ndarray, np.ndarray, np.ndarray]  # (mask, lane, coordinate), each (B, V)
 
@@ -36,6 +38,10 @@ def _entries(st: SimState, tab: LaneTable, rem: np.ndarray) -> list[_Group]:
     nxt = np.maximum(st.next, 0)
     merging = act & (st.next >= 0) & tab.merge_into[nxt] & (rem < MERGE_ZONE_M)
     out.append((merging, st.next, -rem))
+    # the shoulder beside each lane is a lane of its own (index + L): vehicles pulling over or
+    # parked line up there, whatever their lateral offset
+    off = act & (st.mode != MODE_DRIVE)
+    out.append((off, lane + tab.num_lanes, s))
     parent = tab.fork_parent[lane]
     near_fork = act & (parent >= 0) & (s < FORK_ZONE_M)
     if near_fork.any():
@@ -53,6 +59,9 @@ def _queries(st: SimState, tab: LaneTable, rem: np.ndarray) -> list[_Group]:
     nxt2 = tab.single_succ[nxt]
     out: list[_Group] = [(act, lane, st.s), (act & nxt_ok, st.next, -rem)]
     out.append((act & nxt_ok & (nxt2 >= 0), nxt2, -(rem + tab.length[nxt])))
+    off = act & (st.mode != MODE_DRIVE)  # also look along the shoulder
+    out.append((off, lane + tab.num_lanes, st.s))
+    out.append((off & nxt_ok, st.next + tab.num_lanes, -rem))
     undecided = act & (st.next == -1)
     if undecided.any():
         for k in range(tab.succ.shape[1]):
@@ -73,7 +82,7 @@ def leaders(st: SimState, tab: LaneTable) -> tuple[np.ndarray, np.ndarray, np.nd
     world = np.broadcast_to(np.arange(b)[:, None], (b, v))
     slot = np.broadcast_to(np.arange(v)[None, :], (b, v))
     rem = tab.length[st.lane] - st.s
-    w_stride = (tab.num_lanes + 1) * KEY_STRIDE
+    w_stride = (2 * tab.num_lanes + 1) * KEY_STRIDE  # lanes and their shoulders
     groups = _entries(st, tab, rem)
     e_lane = np.concatenate([ln[m] for m, ln, _ in groups])
     e_world = np.concatenate([world[m] for m, _, _ in groups])

@@ -117,7 +117,8 @@ def _lane_changes(
         np.where(has_l, 1, np.where(has_r, -1, 0)),
     )
     ok = st.active & (st.mode == MODE_DRIVE) & (np.abs(st.d) < 0.3) & (side != 0)
-    ok &= ~tab.is_intersection[lane] & (rem > REQUEST_M + 5) & (st.s > 15.0) & (st.v > 5.0)
+    ok &= ~tab.is_intersection[lane] & (rem > 10.0) & (st.s > 8.0) & (st.v > 5.0)
+    ok &= rem + tab.road_after_m[lane] > REQUEST_M + 5.0  # not on a junction approach
     press = np.clip(1.0 - v_lead / st.v0, 0.0, 1.0) * (gap < 50.0)
     trig = ok & (u[..., TAPE["lc_trigger"]] < st.lc_rate * (1.0 + 6.0 * press) * DT)
     if not trig.any():

@@ -17,11 +17,12 @@ WIDTH_M = 1.8  # a car is ~1.8-1.9 m wide; boxes are checked at this width
 def _simulate(world: SynthWorld, n_worlds: int, steps: int, seed: int) -> dict[str, np.ndarray]:
     rng = np.random.default_rng(seed)
     st = SimState.stack([spawn_world(world.table, i % 2, rng, 24)[0] for i in range(n_worlds)])
-    out: dict[str, list[np.ndarray]] = {k: [] for k in ("xy", "heading", "v", "active", "mode")}
+    keys = ("xy", "heading", "v", "active", "mode", "lane")
+    out: dict[str, list[np.ndarray]] = {k: [] for k in keys}
     for _ in range(steps):
         xy, heading = poses(st, world.table)
-        for k, val in (("xy", xy), ("heading", heading), ("v", st.v), ("active", st.active),
-                       ("mode", st.mode)):  # fmt: skip
+        vals = (xy, heading, st.v, st.active, st.mode, st.lane)
+        for k, val in zip(keys, vals, strict=True):
             out[k].append(np.array(val, copy=True))
         step(st, world.table, rng.random(st.shape + (N_TAPE,)))
     res = {k: np.stack(v, axis=1) for k, v in out.items()}  # (B, T, V, ...)
@@ -87,8 +88,9 @@ def test_accelerations_and_yaw_rates_are_plausible(traffic: dict[str, np.ndarray
     step_m = np.linalg.norm(np.diff(xy, axis=1), axis=-1)  # (B, T - 1, V)
     mean_v = (v[:, 1:] + v[:, :-1]) / 2
     along = both & (v[:, 1:] > 3.0)
-    # positions move by the integrated speed (lateral motion and polyline corners aside)
-    np.testing.assert_allclose(step_m[along] / DT, mean_v[along], atol=0.3)
+    # positions move by the integrated speed (lateral motion, polyline corners and offsets
+    # from the centerline on curves aside)
+    np.testing.assert_allclose(step_m[along] / DT, mean_v[along], rtol=0.12, atol=0.3)
 
 
 def _lone_vehicle(world: SynthWorld, lane: int, s: float, v: float) -> SimState:
@@ -187,3 +189,22 @@ def test_only_parking_vehicles_leave_the_drivable_area(
     off = active & ~on
     assert (mode[off] == MODE_PARK).all()
     assert off.any() and (active & (mode == MODE_PULL_OVER) & on).any()  # both kinds occur
+
+
+def test_lane_changes_and_stops_at_controlled_junctions(
+    world: SynthWorld, traffic: dict[str, np.ndarray]
+) -> None:
+    """Vehicles change lanes, and enter stop-controlled junctions only after (nearly) stopping."""
+    tab = world.table
+    lane, v, active = traffic["lane"], traffic["v"], traffic["active"]
+    a, b = lane[:, :-1], lane[:, 1:]
+    both = active[:, 1:] & active[:, :-1]
+    changes = both & ((b == tab.left[a]) | (b == tab.right[a]))
+    assert changes.sum() >= 3
+    controlled = tab.junction_control[tab.end_junction[a]] & (tab.end_junction[a] >= 0)
+    entries = np.argwhere(both & controlled & (tab.inside_junction[b] >= 0))
+    assert len(entries) >= 3
+    for w, t, k in entries:
+        window = v[w, max(0, t - 60) : t + 1, k]  # the last 6 s on the approach
+        if t >= 60 and active[w, t - 60, k]:  # approached within the recording
+            assert window.min() < 1.0, (w, t, k)
