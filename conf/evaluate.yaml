@@ -25,6 +25,8 @@ save_predictions: false       # write predictions.npz (every label's endpoints, 
 evaluation:
   ks: [1, 6]                  # K of the headline metrics
   k_max: 10                   # MR_k / minFDE_k for k = 1..k_max
+  exact_curve: false          # true: FDE / KMeans run again at k_max for their MR_k curve
+                              # (false: their K-point run, MR_k = MR_K for k > K; MR / NMS are exact either way)
   probability_radius_m: 2.0   # trajectory probability = heatmap mass within this of its endpoint
   calibration_label: mr       # sampler whose endpoints the calibration uses
   calibration_bins: 10

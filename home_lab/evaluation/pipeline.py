@@ -158,6 +158,7 @@ def evaluate(cfg: DictConfig, overrides: list[str]) -> dict[str, Any]:
         probability_radius_m=ev_cfg.probability_radius_m,
         calibration_label=ev_cfg.calibration_label, calibration_bins=ev_cfg.calibration_bins,
         oracle=_oracle(cfg, _output_grid(module)), keep=keep,
+        exact_curve=bool(ev_cfg.get("exact_curve", False)),
     )  # fmt: skip
     result = evaluator.run(_batches(loader, cfg.limit_batches, device))
     out = metrics_json(cfg, overrides, module, train_run, completion, result)

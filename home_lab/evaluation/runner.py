@@ -72,6 +72,7 @@ class Evaluator:
         calibration_bins: equal-width bins of the reliability table.
         oracle: the oracle forecaster (synthetic world), or None.
         keep: labels whose predictions are kept (for submissions / inspection); "*" = all.
+        exact_curve: see :func:`~home_lab.evaluation.sampling.sample_sets`.
     """
 
     def __init__(
@@ -86,6 +87,7 @@ class Evaluator:
         calibration_bins: int = 10,
         oracle: OracleForecaster | None = None,
         keep: Sequence[str] = (),
+        exact_curve: bool = False,
     ) -> None:
         if module.has_heatmap and sampler is None:
             raise ValueError("Evaluator: a heatmap model needs a sampler")
@@ -94,7 +96,7 @@ class Evaluator:
         self.module, self.completion, self.sampler = module.eval(), completion, sampler
         self.ks, self.k_max, self.radius_m = tuple(ks), k_max, probability_radius_m
         self.calibration_label, self.bins = calibration_label, calibration_bins
-        self.oracle, self.keep = oracle, tuple(keep)
+        self.oracle, self.keep, self.exact_curve = oracle, tuple(keep), exact_curve
         self.scores, self.oracle_scores = Scores(), Scores()
         self.expected: list[np.ndarray] = []
         self.observed: list[np.ndarray] = []
@@ -109,9 +111,13 @@ class Evaluator:
     ) -> dict[str, Forecast]:
         out = {}
         res = self.module.output_resolution_m
-        for label, picks in sets.picks.items():
+        labels = list(sets.picks)
+        stacked = torch.cat([sets.picks[label] for label in labels], dim=1)  # (B, L * K, 2)
+        sizes = [sets.picks[label].shape[1] for label in labels]
+        trajs = self.completion(history, stacked).split(sizes, dim=1)
+        for label, traj in zip(labels, trajs, strict=True):
+            picks = sets.picks[label]
             ep = endpoint_probabilities(heat, picks, res, self.radius_m)
-            traj = self.completion(history, picks)
             out[label] = Forecast(picks, traj, ep.prob, sets.curve[label], None, ep.miss)
         return out
 
@@ -131,7 +137,9 @@ class Evaluator:
             return {"regression": Forecast(ends, traj, prob, ends, prob)}, None
         assert self.sampler is not None
         heat = out.heatmap.float()
-        return self._from_heatmap(heat, history, sample_sets(self.sampler, heat, self.k_max)), heat
+        return self._from_heatmap(
+            heat, history, sample_sets(self.sampler, heat, self.k_max, self.exact_curve)
+        ), heat
 
     def oracle_forecasts(self, batch: Batch) -> tuple[torch.Tensor, dict[str, Forecast]]:
         """(B,) bool known samples and the oracle's {label: Forecast} on them."""
@@ -140,7 +148,7 @@ class Evaluator:
         if not known.any():
             return known, {}
         heat = self.oracle.heatmaps(local)
-        sets = sample_sets(self.sampler, heat, self.k_max)
+        sets = sample_sets(self.sampler, heat, self.k_max, self.exact_curve)
         out = {}
         for label, picks in sets.picks.items():
             ep = endpoint_probabilities(heat, picks, self.sampler.resolution_m, self.radius_m)
@@ -153,13 +161,26 @@ class Evaluator:
     def _score(
         self, scores: Scores, fc: dict[str, Forecast], ok: torch.Tensor, fut: torch.Tensor
     ) -> None:
+        """Score every label; labels of equal shapes are stacked into one metric call."""
         if not ok.any():
             return
+        groups: dict[tuple[object, ...], list[str]] = {}
         for label, f in fc.items():
-            values = headline_values(f.traj[ok], f.prob[ok], fut[ok], self.ks)
-            cp = None if f.curve_prob is None else f.curve_prob[ok]
-            values.update(curve_values(f.curve[ok], fut[ok][:, -1], cp, self.k_max))
-            scores.add(label, values)
+            key = (f.traj.shape, f.curve.shape, f.curve_prob is None)
+            groups.setdefault(key, []).append(label)
+        n = int(ok.sum())
+        for labels in groups.values():
+            fs = [fc[label] for label in labels]
+            traj = torch.cat([f.traj[ok] for f in fs])
+            prob = torch.cat([f.prob[ok] for f in fs])
+            target = fut[ok].repeat(len(fs), 1, 1)
+            values = headline_values(traj, prob, target, self.ks)
+            curve = torch.cat([f.curve[ok] for f in fs])
+            probs = [f.curve_prob[ok] for f in fs if f.curve_prob is not None]
+            cp = torch.cat(probs) if len(probs) == len(fs) else None
+            values.update(curve_values(curve, target[:, -1], cp, self.k_max))
+            for i, label in enumerate(labels):
+                scores.add(label, {k: v[i * n : (i + 1) * n] for k, v in values.items()})
 
     def _keep(self, batch: Batch, fc: dict[str, Forecast], ok: torch.Tensor) -> None:
         for label, f in fc.items():

@@ -10,6 +10,10 @@ Two sets of endpoints per sampler label:
   ``curve``, one run); FDE and KMeans move all K points together, so they are run at both
   sizes and their curve is "the first k of the K_max solution".
 
+With ``exact_curve=False`` (the default) FDE L >= 1 and KMeans run once, at K, and their
+curve is that K-point solution (``MR_k`` for k > K then equals ``MR_K``, as Argoverse scores
+fewer than k forecasts); MR (= ``fde_L0``) and NMS keep their exact K_max curves.
+
 :class:`~home_lab.samplers.AllSamplers` costs one FDE trace per size (its entry 0 is the MR
 result, so MR is not run again), one NMS run at K_max, and KMeans at both sizes.
 """
@@ -53,21 +57,28 @@ def _kmeans(s: KMeansSampler, heatmap: torch.Tensor, k: int) -> torch.Tensor:
     return kmeans_sample(heatmap, k, s.resolution_m, s.iterations, s.radius_m)
 
 
-def _all(s: AllSamplers, heatmap: torch.Tensor, k_max: int) -> SampleSets:
+def _all(s: AllSamplers, heatmap: torch.Tensor, k_max: int, exact: bool) -> SampleSets:
     k = s.k
     trace = _fde(s.fde, heatmap, k)  # (L + 1, B, K, 2)
-    big = _fde(s.fde, heatmap, k_max) if k_max > k else trace
+    big = _fde(s.fde, heatmap, k_max) if k_max > k and exact else trace
     nms = nms_sample(heatmap, k_max, s.nms.resolution_m, s.nms.radius_m)
     km = _kmeans(s.kmeans, heatmap, k)
-    km_big = _kmeans(s.kmeans, heatmap, k_max) if k_max > k else km
+    km_big = _kmeans(s.kmeans, heatmap, k_max) if k_max > k and exact else km
+    f = s.fde
+    mr_big = big[0] if big is not trace or k_max == k else None
+    if mr_big is None:  # the greedy MR curve stays exact: one MR run at K_max
+        mr_big = mr_sample(heatmap, k_max, f.resolution_m, f.radius_m, f.upsample)
     picks = {"nms": nms[:, :k], "kmeans": km, "mr": trace[0]}
-    curve = {"nms": nms, "kmeans": km_big, "mr": big[0]}
+    curve = {"nms": nms, "kmeans": km_big, "mr": mr_big}
     for i in range(trace.shape[0]):
         picks[f"fde_L{i}"], curve[f"fde_L{i}"] = trace[i], big[i]
+    curve["fde_L0"] = mr_big
     return SampleSets(picks, curve)
 
 
-def sample_sets(sampler: Sampler, heatmap: torch.Tensor, k_max: int) -> SampleSets:
+def sample_sets(
+    sampler: Sampler, heatmap: torch.Tensor, k_max: int, exact_curve: bool = False
+) -> SampleSets:
     """Run ``sampler`` on ``heatmap`` (B, H, W) at its ``k`` and at ``k_max``.
 
     Args:
@@ -75,6 +86,8 @@ def sample_sets(sampler: Sampler, heatmap: torch.Tensor, k_max: int) -> SampleSe
             and its curve is its own K points).
         heatmap: (B, H, W) non-negative heatmap on ``Grid(H, sampler.resolution_m)``.
         k_max: the largest k of the MR_k curve (10).
+        exact_curve: run FDE and KMeans again at ``k_max`` for their curve (else their
+            curve is their K-point solution).
 
     Returns:
         :class:`SampleSets`; a curve never has fewer points than ``picks``.
@@ -84,7 +97,7 @@ def sample_sets(sampler: Sampler, heatmap: torch.Tensor, k_max: int) -> SampleSe
     k = sampler.k
     n = max(k, k_max)
     if isinstance(sampler, AllSamplers):
-        return _all(sampler, heatmap, n)
+        return _all(sampler, heatmap, n, exact_curve)
     if isinstance(sampler, MRSampler):
         big = mr_sample(heatmap, n, sampler.resolution_m, sampler.radius_m, sampler.upsample)
         return SampleSets({"mr": big[:, :k]}, {"mr": big})
@@ -94,11 +107,11 @@ def sample_sets(sampler: Sampler, heatmap: torch.Tensor, k_max: int) -> SampleSe
     if isinstance(sampler, FDESampler):
         label = f"fde_L{sampler.iterations}"
         small = _fde(sampler, heatmap, k)[-1]
-        big = _fde(sampler, heatmap, n)[-1] if n > k else small
+        big = _fde(sampler, heatmap, n)[-1] if n > k and exact_curve else small
         return SampleSets({label: small}, {label: big})
     if isinstance(sampler, KMeansSampler):
         small = _kmeans(sampler, heatmap, k)
-        big = _kmeans(sampler, heatmap, n) if n > k else small
+        big = _kmeans(sampler, heatmap, n) if n > k and exact_curve else small
         return SampleSets({"kmeans": small}, {"kmeans": big})
     picks = sampler(heatmap)
     return SampleSets(picks, dict(picks))

@@ -52,7 +52,7 @@ def test_greedy_samplers_are_prefix_consistent() -> None:
 
 def test_all_sampler_sets_match_the_individual_samplers() -> None:
     heat = mixture(1)
-    sets = sample_sets(AllSamplers(k=6, resolution_m=RES, max_iterations=7), heat, 10)
+    sets = sample_sets(AllSamplers(k=6, resolution_m=RES, max_iterations=7), heat, 10, True)
     labels = {"nms", "kmeans", "mr", *(f"fde_L{i}" for i in range(8))}
     assert set(sets.picks) == set(sets.curve) == labels
     assert torch.equal(sets.picks["fde_L0"], sets.picks["mr"])
@@ -64,6 +64,10 @@ def test_all_sampler_sets_match_the_individual_samplers() -> None:
     assert torch.equal(sets.curve["nms"], nms_sample(heat, 10, RES))
     for label in labels:
         assert sets.picks[label].shape == (4, 6, 2) and sets.curve[label].shape == (4, 10, 2)
+    cheap = sample_sets(AllSamplers(k=6, resolution_m=RES, max_iterations=7), heat, 10, False)
+    assert torch.equal(cheap.curve["kmeans"], cheap.picks["kmeans"])
+    assert torch.equal(cheap.curve["fde_L5"], sets.picks["fde_L5"])
+    assert torch.equal(cheap.curve["mr"], sets.curve["mr"])  # greedy: exact either way
 
 
 @pytest.mark.parametrize(
@@ -74,7 +78,7 @@ def test_all_sampler_sets_match_the_individual_samplers() -> None:
 )  # fmt: skip
 def test_single_sampler_sets(sampler: object, label: str) -> None:
     heat = mixture(2)
-    sets = sample_sets(sampler, heat, 10)  # type: ignore[arg-type]
+    sets = sample_sets(sampler, heat, 10, exact_curve=True)  # type: ignore[arg-type]
     assert list(sets.picks) == [label]
     assert torch.allclose(sets.picks[label], sampler(heat)[label])  # type: ignore[operator]
     assert sets.curve[label].shape == (4, 10, 2)
@@ -99,7 +103,10 @@ def test_constant_acceleration_completion_matches_kinematics() -> None:
     t = np.arange(1, 31) * 0.1
     T = 3.0
     a = 2 * (ends - v[:, None] * T) / T**2  # p0 = 0
-    ref = v[:, None, None] * t[None, None, :, None] + 0.5 * a[:, :, None] * t[None, None, :, None] ** 2
+    ref = (
+        v[:, None, None] * t[None, None, :, None]
+        + 0.5 * a[:, :, None] * t[None, None, :, None] ** 2
+    )
     np.testing.assert_allclose(got, ref, atol=1e-4)
     np.testing.assert_allclose(got[:, :, -1], ends, atol=1e-4)
     # constant velocity reaching v * T: a straight, uniform motion
@@ -150,7 +157,9 @@ def test_scoring_matches_numpy() -> None:
     scores.add("x", {**got, **curve})
     s = scores.summary()["x"]
     assert s["minFDE_6"] == pytest.approx(got["minFDE_6"].mean().item())
-    assert s["MR_k"] == {str(k): pytest.approx(float((d[:, :k].min(1) > 2).mean())) for k in range(1, 11)}  # type: ignore[operator]
+    assert s["MR_k"] == {
+        str(k): pytest.approx(float((d[:, :k].min(1) > 2).mean())) for k in range(1, 11)
+    }  # type: ignore[operator]
 
 
 def test_reliability_matches_a_loop() -> None:

@@ -22,8 +22,9 @@ CONF = Path(__file__).parents[2] / "conf"
 LABELS = {"nms", "kmeans", "mr", *(f"fde_L{i}" for i in range(8))}
 HEADLINE = {"minADE_1", "minFDE_1", "MR_1", "minADE_6", "minFDE_6", "MR_6", "p_minADE_6",
             "p_minFDE_6", "brier_minFDE_6"}  # fmt: skip
-CONTRACT = {"kind", "checkpoint", "train_run", "model", "data", "split", "num_samples", "seed",
-            "git", "overrides", "samplers", "oracle", "calibration", "nll", "completion"}  # fmt: skip
+CONTRACT = {"kind", "checkpoint", "train_run", "model", "data", "split", "num_samples",
+            "seed", "git", "overrides", "samplers", "oracle", "calibration", "nll",
+            "completion"}  # fmt: skip
 
 
 def compose_cfg(name: str, overrides: list[str]) -> DictConfig:
@@ -45,8 +46,9 @@ def trained(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
     """(world root, checkpoint) of a heatmap model trained for 2 steps, width 1/8."""
     root = tmp_path_factory.mktemp("e2e")
     run = root / "train"
-    extra = ["model.width_mult=0.125", "trainer.max_epochs=1", "+trainer.limit_train_batches=2",
-             "+trainer.enable_progress_bar=false", "+trainer.enable_model_summary=false"]  # fmt: skip
+    extra = ["model.width_mult=0.125", "trainer.max_epochs=1",
+             "+trainer.limit_train_batches=2", "+trainer.enable_progress_bar=false",
+             "+trainer.enable_model_summary=false"]  # fmt: skip
     train(compose_cfg("config", common(root, run) + extra))
     return root, run / "checkpoints" / "last.ckpt"
 
@@ -61,7 +63,7 @@ def run_eval(root: Path, name: str, overrides: list[str]) -> dict[str, Any]:
 
 
 def check_sampler_entry(entry: dict[str, Any]) -> None:
-    assert HEADLINE <= set(entry)
+    assert set(entry) >= HEADLINE
     for key in HEADLINE:
         assert isinstance(entry[key], float) and math.isfinite(entry[key])
     for curve in ("MR_k", "minFDE_k"):
@@ -99,9 +101,23 @@ def numpy_metrics(pred: dict[str, np.ndarray], label: str) -> dict[str, float]:
 
 def test_evaluate_all_samplers(trained: tuple[Path, Path]) -> None:
     root, ckpt = trained
-    m = run_eval(root, "eval", [f"ckpt_path={ckpt}", "sampler=all", "save_predictions=true"])
-    assert CONTRACT <= set(m)
-    assert (m["kind"], m["model"], m["data"], m["split"]) == ("evaluation", "heatmap", "synth", "val")
+    m = run_eval(
+        root,
+        "eval",
+        [
+            f"ckpt_path={ckpt}",
+            "sampler=all",
+            "save_predictions=true",
+            "evaluation.exact_curve=true",
+        ],
+    )
+    assert set(m) >= CONTRACT
+    assert (m["kind"], m["model"], m["data"], m["split"]) == (
+        "evaluation",
+        "heatmap",
+        "synth",
+        "val",
+    )
     assert m["train_run"] == str(ckpt.parent.parent) and m["completion"] == "constant_acceleration"
     assert m["num_samples"] == 8 and m["seed"] == 0
     assert set(m["samplers"]) == LABELS and set(m["oracle"]) == LABELS
