@@ -58,6 +58,11 @@ def tradeoff_points(records: Sequence[RunRecord]) -> tuple[list[tuple[int, float
             notes.append(f"L={L}: {fde.note or mr.note}")
         else:
             points.append((L, fde.value, mr.value))
+    if not points and notes and all("no evaluation with sampler" in n for n in notes):
+        return (
+            points,
+            "no evaluation with sampler=all of a heatmap model (python -m home_lab.evaluate)",
+        )
     return points, "; ".join(notes)
 
 
@@ -172,8 +177,11 @@ def read_log(run: RunRecord) -> pd.DataFrame | None:
 def training_figure(records: Sequence[RunRecord], out: Path) -> Figure:
     """Train loss per step and validation MR_6 per epoch of every training run with a log."""
     runs = [r for r in records if r.kind == "train" and r.model != "completion"]
-    logs = [(r, read_log(r)) for r in runs]
-    logs = [(r, f) for r, f in logs if f is not None]
+    logs: list[tuple[RunRecord, pd.DataFrame]] = []
+    for r in runs:
+        frame = read_log(r)
+        if frame is not None:
+            logs.append((r, frame))
     if not logs:
         return Figure("training", None, "no training run with logs/metrics.csv")
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(10, 4))

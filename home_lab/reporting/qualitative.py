@@ -100,8 +100,10 @@ def draw_panel(
     """One panel: raster composite, heatmap overlay, endpoints (blue), ground truth (green)."""
     ax.imshow(composite(item["raster"], layout), extent=_extent(raster_grid))
     out_grid = Grid(heat.shape[-1], module.output_resolution_m)
-    masked = np.ma.masked_less(heat / max(heat.max(), 1e-12), 0.02)
-    ax.imshow(masked, cmap="autumn_r", alpha=0.75, extent=_extent(out_grid), vmin=0, vmax=1)
+    rel = heat / max(float(heat.max()), 1e-12)  # (H, W) in [0, 1]
+    rgba = plt.get_cmap("autumn_r")(rel)  # yellow (low) to red (high), as the paper
+    rgba[..., 3] = np.clip(2.0 * rel, 0.0, 0.9) * (rel > 0.01)
+    ax.imshow(rgba, extent=_extent(out_grid))
     future, valid = item["future"], item["future_valid"]
     if valid.any():
         ax.plot(future[valid, 0], future[valid, 1], "-", color="lime", lw=2, label="ground truth")

@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
-from home_lab.reporting.cells import Cell, pick_runs, run_metrics
+from home_lab.reporting.cells import Cell, pick_runs
 from home_lab.reporting.collect import RunRecord
 from home_lab.reporting.figures import Figure, tradeoff_points
 from home_lab.reporting.latex import format_value

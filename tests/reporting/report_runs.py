@@ -44,8 +44,14 @@ def write_train_run(
     (run / "job_status.json").write_text(json.dumps(status))
     if error is None:
         assert val is not None
-        metrics = {"val": {f"val/{k}": v for k, v in val.items()}, "seed": seed,
-                   "overrides": overrides, "best_checkpoint": "", "epochs": 1, "global_step": 2}  # fmt: skip
+        metrics = {
+            "val": {f"val/{k}": v for k, v in val.items()},
+            "seed": seed,
+            "overrides": overrides,
+            "best_checkpoint": "",
+            "epochs": 1,
+            "global_step": 2,
+        }
         (run / "metrics.json").write_text(json.dumps(metrics))
     return run
 
@@ -53,18 +59,33 @@ def write_train_run(
 def sampler_metrics(rng: np.random.Generator, k_max: int = 10) -> dict[str, Any]:
     """One sampler's metrics in the evaluation contract, random but plausible."""
     out: dict[str, Any] = {}
-    for key in ("minADE_1", "minFDE_1", "minADE_6", "minFDE_6", "p_minADE_6", "p_minFDE_6",
-                "brier_minFDE_6"):  # fmt: skip
+    for key in (
+        "minADE_1",
+        "minFDE_1",
+        "minADE_6",
+        "minFDE_6",
+        "p_minADE_6",
+        "p_minFDE_6",
+        "brier_minFDE_6",
+    ):
         out[key] = float(rng.uniform(0.5, 5.0))
     out["MR_1"], out["MR_6"] = float(rng.uniform(0.3, 0.7)), float(rng.uniform(0.02, 0.2))
     mr_k = np.sort(rng.uniform(0.0, 0.7, k_max))[::-1]
     out["MR_k"] = {str(k + 1): float(v) for k, v in enumerate(mr_k)}
-    out["minFDE_k"] = {str(k + 1): float(v) for k, v in enumerate(np.sort(rng.uniform(0.5, 4, k_max))[::-1])}  # fmt: skip
+    out["minFDE_k"] = {
+        str(k + 1): float(v) for k, v in enumerate(np.sort(rng.uniform(0.5, 4, k_max))[::-1])
+    }
     return out
 
 
-def write_eval_run(run: Path, train_run: Path, model: str, seed: int, rng: np.random.Generator,
-                   labels: tuple[str, ...] = SAMPLERS) -> dict[str, Any]:  # fmt: skip
+def write_eval_run(
+    run: Path,
+    train_run: Path,
+    model: str,
+    seed: int,
+    rng: np.random.Generator,
+    labels: tuple[str, ...] = SAMPLERS,
+) -> dict[str, Any]:
     """An evaluation run's metrics.json (the evaluation contract); returns it."""
     run.mkdir(parents=True)
     metrics = {
@@ -80,10 +101,13 @@ def write_eval_run(run: Path, train_run: Path, model: str, seed: int, rng: np.ra
         "overrides": [f"ckpt_path={train_run}/checkpoints/best.ckpt", "sampler=all"],
         "samplers": {label: sampler_metrics(rng) for label in labels},
         "oracle": {label: sampler_metrics(rng) for label in labels},
-        "calibration": {"bins": [0.0, 0.25, 0.5, 0.75, 1.0],
-                        "expected_miss": [0.1, 0.3, 0.6, 0.9],
-                        "observed_miss": [0.12, 0.25, 0.55, 0.95], "count": [10, 12, 8, 10]},
+        "calibration": {
+            "bins": [0.0, 0.25, 0.5, 0.75, 1.0],
+            "expected_miss": [0.1, 0.3, 0.6, 0.9],
+            "observed_miss": [0.12, 0.25, 0.55, 0.95],
+            "count": [10, 12, 8, 10],
+        },
         "nll": 3.21,
-    }  # fmt: skip
+    }
     (run / "metrics.json").write_text(json.dumps(metrics))
     return metrics

@@ -13,24 +13,36 @@ from typing import Any
 import pytest
 from test_report_tables import parse_tabulars
 
+from home_lab.report import main as report_main
+
 REPO = Path(__file__).resolve().parents[2]
+pytestmark = pytest.mark.slow  # a real train + evaluate + report: ~50 s of CPU
 HAS_EVALUATE = importlib.util.find_spec("home_lab.evaluate") is not None
 
 
 def tiny(world: Path) -> list[str]:
     """Overrides for a tiny world and model: a few seconds per training job on a CPU."""
     return [
-        f"data.root={world}", "data.generate.n_train=16", "data.generate.n_val=8",
-        "data.generate.n_test=2", "data.generate.oracle_rollouts=16", "data.generate.workers=1",
-        "data.preprocess.splits=[train,val]", "data.preprocess.workers=1",
-        "datamodule.num_workers=0", "datamodule.batch_size=4", "trainer.max_epochs=1",
-        "+trainer.limit_train_batches=2", "model.width_mult=0.0625",
-    ]  # fmt: skip
+        f"data.root={world}",
+        "data.generate.n_train=16",
+        "data.generate.n_val=8",
+        "data.generate.n_test=2",
+        "data.generate.oracle_rollouts=16",
+        "data.generate.workers=1",
+        "data.preprocess.splits=[train,val]",
+        "data.preprocess.workers=1",
+        "datamodule.num_workers=0",
+        "datamodule.batch_size=4",
+        "trainer.max_epochs=1",
+        "+trainer.limit_train_batches=2",
+        "model.width_mult=0.0625",
+    ]
 
 
 def run(args: list[str]) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", *args], cwd=REPO, capture_output=True,
-                          text=True, timeout=300)  # fmt: skip
+    return subprocess.run(
+        [sys.executable, "-m", *args], cwd=REPO, capture_output=True, text=True, timeout=300
+    )
 
 
 @pytest.fixture(scope="module")
@@ -38,22 +50,45 @@ def sweeps(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
     root = tmp_path_factory.mktemp("e2e")
     world = root / "world"
     # modalities sweep: job 0 asks for 0 regression modes (fails), job 1 for 2 (trains)
-    bad = run(["home_lab.train", "-m", "+sweep=modalities", "head.num_modes=0,2",
-               f"hydra.sweep.dir={root / 'multirun' / 'modalities'}", *tiny(world)])  # fmt: skip
-    good = run(["home_lab.train", "-m", "+sweep=table2_output", "head=heatmap",
-                f"hydra.sweep.dir={root / 'multirun' / 'table2_output'}", *tiny(world)])  # fmt: skip
+    bad = run(
+        [
+            "home_lab.train",
+            "-m",
+            "+sweep=modalities",
+            "head.num_modes=0,2",
+            f"hydra.sweep.dir={root / 'multirun' / 'modalities'}",
+            *tiny(world),
+        ]
+    )
+    good = run(
+        [
+            "home_lab.train",
+            "-m",
+            "+sweep=table2_output",
+            "head=heatmap",
+            f"hydra.sweep.dir={root / 'multirun' / 'table2_output'}",
+            *tiny(world),
+        ]
+    )
     assert good.returncode == 0, good.stderr[-3000:]
     heat = root / "multirun" / "table2_output" / "0"
     evaluation = None
     if HAS_EVALUATE:
         ckpt = json.loads((heat / "metrics.json").read_text())["best_checkpoint"]
-        ev = run(["home_lab.evaluate", f"ckpt_path={ckpt}", "sampler=all",
-                  f"hydra.run.dir={root / 'runs' / 'eval'}", *tiny(world)])  # fmt: skip
+        ev = run(
+            [
+                "home_lab.evaluate",
+                f"ckpt_path={ckpt}",
+                "sampler=all",
+                f"hydra.run.dir={root / 'runs' / 'eval'}",
+                *tiny(world),
+            ]
+        )
         assert ev.returncode == 0, ev.stderr[-3000:]
         evaluation = json.loads((root / "runs" / "eval" / "metrics.json").read_text())
-    rep = run(["home_lab.report", f"runs={root / 'multirun'},{root / 'runs'}",
-               f"out={root / 'reports'}", "scenes=0,1"])  # fmt: skip
-    assert rep.returncode == 0, rep.stderr[-3000:]
+    report_main(
+        [f"runs={root / 'multirun'},{root / 'runs'}", f"out={root / 'reports'}", "scenes=0"]
+    )  # in-process: torch is already imported
     return {"root": root, "bad": bad, "heat": heat, "evaluation": evaluation}
 
 
@@ -78,8 +113,12 @@ def test_table2_equals_the_training_metrics(sweeps: dict[str, Any]) -> None:
         val = {f"val/{k}": v for k, v in sweeps["evaluation"]["samplers"]["mr"].items()}
     cells, _ = rows[-1]
     assert cells[:2] == ["Image", "Heatmap"]
-    expected = [round(val["val/minFDE_1"], 2), round(100 * val["val/MR_1"], 1),
-                round(val["val/minFDE_6"], 2), round(100 * val["val/MR_6"], 1)]  # fmt: skip
+    expected = [
+        round(val["val/minFDE_1"], 2),
+        round(100 * val["val/MR_1"], 1),
+        round(val["val/minFDE_6"], 2),
+        round(100 * val["val/MR_6"], 1),
+    ]
     assert [float(c) for c in cells[2:]] == pytest.approx(expected, abs=1e-9)
     assert rows[-3][0][2:] == ["--"] * 4  # no 6-mode regression run: missing, and says why
     assert "Scalar Regression: no run of this row was found" in tex
@@ -95,8 +134,12 @@ def test_figures_of_the_tiny_run(sweeps: dict[str, Any]) -> None:
 def test_table3_equals_the_evaluation(sweeps: dict[str, Any]) -> None:
     rows = parse_tabulars((sweeps["root"] / "reports" / "table3_sampling.tex").read_text())[0]
     samplers = sweeps["evaluation"]["samplers"]
-    for (cells, _), label in zip(rows[-4:], ("nms", "kmeans", "mr", "fde_L6")):
+    for (cells, _), label in zip(rows[-4:], ("nms", "kmeans", "mr", "fde_L6"), strict=True):
         m = samplers[label]
-        expected = [round(m["minFDE_1"], 2), round(100 * m["MR_1"], 1),
-                    round(m["minFDE_6"], 2), round(100 * m["MR_6"], 1)]  # fmt: skip
+        expected = [
+            round(m["minFDE_1"], 2),
+            round(100 * m["MR_1"], 1),
+            round(m["minFDE_6"], 2),
+            round(100 * m["MR_6"], 1),
+        ]
         assert [float(c) for c in cells[1:]] == pytest.approx(expected, abs=1e-9), label

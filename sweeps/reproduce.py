@@ -1,0 +1,133 @@
+"""Run every sweep, evaluation and the report in order: ``python sweeps/reproduce.py``.
+
+    python sweeps/reproduce.py                                   # SCALE=demo on the synthetic world
+    python sweeps/reproduce.py --scale paper --data argoverse1 --root /data/av1 -- trainer=gpu
+    python sweeps/reproduce.py --only table2_output --seeds 0,1,2 --launcher joblib
+
+Steps (each an ordinary HOME-lab command, run as a subprocess; a failing step is logged and
+the others go on, the report then marks its cells missing and says why):
+
+1. the trajectory-completion model (``python -m home_lab.train model=completion``);
+2. the training sweeps (``python -m home_lab.train -m +sweep=<name>``): by default
+   ``table2_output`` (three heads) and ``modalities`` (regression with k modes). Table III,
+   the trade-off figure and Table I use ONE image-heatmap model, as in the paper (its
+   Table III "Ours (MR)" row is Table II's image-heatmap row): the ``heatmap`` job of
+   ``table2_output``; ``--only table3_sampling,tradeoff,table1`` trains them separately;
+3. ``python -m home_lab.evaluate ckpt_path=<best> sampler=all completion_ckpt=...`` on every
+   trained job (one network pass, every sampler, the oracle on the synthetic world);
+4. ``python -m home_lab.report runs=<sweep dir> out=<out>``.
+
+Everything goes under ``--work`` (default ``multirun/reproduce/<scale>-<data>``), the log of
+each step in ``<work>/logs/``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+SWEEPS = ("table2_output", "modalities", "table3_sampling", "tradeoff", "table1")
+DEFAULT_SWEEPS = ("table2_output", "modalities")
+# The completion model logs val/ADE and val/FDE (no val/MR_6): keep its best checkpoint by FDE.
+COMPLETION = ["callbacks.checkpoint.monitor=val/FDE", "callbacks.checkpoint.filename=best"]
+SCALES = {"demo": ["experiment=demo"], "paper": ["experiment=paper"]}
+LAUNCHERS = {
+    "basic": [],
+    "joblib": ["hydra/launcher=joblib"],
+    "submitit": ["hydra/launcher=submitit_slurm"],  # needs hydra-submitit-launcher
+}
+
+
+def base_overrides(scale: str, data: str, root: str | None) -> list[str]:
+    """The overrides every training step shares: the preset, the data and its root."""
+    out = list(SCALES[scale])
+    if data != "synth":
+        if root is None:
+            raise ValueError(f"--data {data} needs --root (the dataset folder)")
+        out += [f"data={data}", f"data.root={root}"]
+    elif root is not None:
+        out.append(f"data.root={root}")
+    return out
+
+
+def step(name: str, args: list[str], logs: Path, dry_run: bool) -> bool:
+    """Run ``python -m <args>``; log to ``logs/<name>.log``; True on success."""
+    cmd = [sys.executable, "-m", *args]
+    print(f"+ [{name}] python -m {' '.join(args)}", flush=True)
+    if dry_run:
+        return True
+    logs.mkdir(parents=True, exist_ok=True)
+    start = time.monotonic()
+    with open(logs / f"{name}.log", "w") as log:
+        rc = subprocess.run(cmd, cwd=REPO, stdout=log, stderr=subprocess.STDOUT).returncode
+    status = "ok" if rc == 0 else f"FAILED (exit {rc}, see {logs / (name + '.log')})"
+    print(f"  [{name}] {status} in {time.monotonic() - start:.0f} s", flush=True)
+    return rc == 0
+
+
+def trained_jobs(sweep_dir: Path) -> list[Path]:
+    """Job folders of a sweep that finished training (their metrics.json names a checkpoint)."""
+    jobs = []
+    for metrics in sorted(sweep_dir.glob("*/metrics.json"), key=lambda p: int(p.parent.name)):
+        if json.loads(metrics.read_text()).get("best_checkpoint"):
+            jobs.append(metrics.parent)
+    return jobs
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    p.add_argument("--scale", choices=sorted(SCALES), default="demo")
+    p.add_argument("--data", choices=("synth", "argoverse1", "argoverse2"), default="synth")
+    p.add_argument("--root", default=None, help="dataset folder (required for Argoverse)")
+    p.add_argument("--seeds", default="0", help="comma-separated seeds of every sweep")
+    p.add_argument("--only", default=",".join(DEFAULT_SWEEPS), help=f"sweeps among {SWEEPS}")
+    p.add_argument("--launcher", choices=sorted(LAUNCHERS), default="basic")
+    p.add_argument("--work", type=Path, default=None, help="output folder of every run")
+    p.add_argument("--out", type=Path, default=Path("reports"), help="report folder")
+    p.add_argument("--no-completion", action="store_true", help="use the evaluator's fallback")
+    p.add_argument("--dry-run", action="store_true", help="print the commands only")
+    p.add_argument("extra", nargs="*", help="overrides for every training run (after --)")
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    a = _parser().parse_args(argv)
+    sweeps = [s for s in a.only.split(",") if s]
+    unknown = sorted(set(sweeps) - set(SWEEPS))
+    if unknown:
+        raise SystemExit(f"--only: unknown sweeps {unknown}; choices: {SWEEPS}")
+    work = (a.work or Path("multirun") / "reproduce" / f"{a.scale}-{a.data}").resolve()
+    logs, base = work / "logs", base_overrides(a.scale, a.data, a.root) + list(a.extra)
+    ok = True
+    completion: list[str] = []
+    if not a.no_completion:
+        run_dir = work / "completion"
+        args = ["home_lab.train", "model=completion", f"hydra.run.dir={run_dir}",
+                "task_name=completion", *COMPLETION, *base]  # fmt: skip
+        if step("completion", args, logs, a.dry_run):
+            ckpt = (run_dir / "checkpoints" / "best.ckpt") if not a.dry_run else run_dir
+            completion = [f"completion_ckpt={ckpt}"]
+        ok = False if not completion else ok
+    for sweep in sweeps:
+        sweep_dir = work / sweep
+        ok &= step(sweep, ["home_lab.train", "-m", f"+sweep={sweep}", f"seed={a.seeds}",
+                           f"hydra.sweep.dir={sweep_dir}", *LAUNCHERS[a.launcher], *base],
+                   logs, a.dry_run)  # fmt: skip
+        for job in [] if a.dry_run else trained_jobs(sweep_dir):
+            ckpt = json.loads((job / "metrics.json").read_text())["best_checkpoint"]
+            ok &= step(f"evaluate-{sweep}-{job.name}", ["home_lab.evaluate", f"ckpt_path={ckpt}",
+                       "sampler=all", f"hydra.run.dir={work / 'evaluate' / f'{sweep}-{job.name}'}",
+                       *completion], logs, a.dry_run)  # fmt: skip
+    ok &= step("report", ["home_lab.report", f"runs={work}", f"out={a.out}"], logs, a.dry_run)
+    print(f"report: {a.out / 'README.md'}" + ("" if ok else " (some steps failed: see above)"))
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
