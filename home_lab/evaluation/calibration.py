@@ -42,7 +42,7 @@ def endpoint_nll(
     colrow = torch.floor(grid.to_pixels_t(target_end.double()) + 0.5).long()  # (B, 2)
     col, row = colrow[:, 0], colrow[:, 1]
     inside = (col >= 0) & (col < W) & (row >= 0) & (row < H)
-    q = mass[torch.arange(B), row.clamp(0, H - 1), col.clamp(0, W - 1)]
+    q = mass[torch.arange(B, device=mass.device), row.clamp(0, H - 1), col.clamp(0, W - 1)]
     q = torch.where(inside, q, torch.zeros_like(q)).clamp_min(MIN_MASS)
     return -torch.log(q) + 2.0 * math.log(resolution_m)
 

@@ -78,9 +78,9 @@ def _batches(loader: DataLoader, limit: int | None, device: torch.device) -> Any
     for i, batch in enumerate(loader):
         if limit is not None and i >= limit:
             return
-        if device.type != "cpu":
-            batch.raster, batch.history = batch.raster.to(device), batch.history.to(device)
-            batch.agent_mask = batch.agent_mask.to(device)
+        if device.type != "cpu":  # origin / heading / ids stay on the host
+            for name in ("raster", "history", "agent_mask", "future", "future_valid", "has_future"):
+                setattr(batch, name, getattr(batch, name).to(device, non_blocking=True))
         yield batch
 
 
@@ -140,8 +140,9 @@ def evaluate(cfg: DictConfig, overrides: list[str]) -> dict[str, Any]:
     module.to(device)
     sampler = instantiate(cfg.sampler)
     ev_cfg = cfg.evaluation
+    mlp = load_completion(cfg.completion_ckpt, cfg.data.num_history, cfg.data.num_future)
     completion = Completion(
-        load_completion(cfg.completion_ckpt, cfg.data.num_history, cfg.data.num_future),
+        None if mlp is None else mlp.to(device),
         future_steps=cfg.data.num_future,
         step_s=ev_cfg.step_s,
         fallback=cfg.completion_fallback,

@@ -197,8 +197,8 @@ class Evaluator:
             d.setdefault("seq_id", []).append(np.array(batch.seq_id))
             d.setdefault("origin", []).append(batch.origin.numpy())
             d.setdefault("heading", []).append(batch.heading.numpy())
-            d.setdefault("future", []).append(batch.future.numpy())
-            d.setdefault("labelled", []).append(ok.numpy())
+            d.setdefault("future", []).append(batch.future.cpu().numpy())
+            d.setdefault("labelled", []).append(ok.cpu().numpy())
 
     @torch.no_grad()
     def step(self, batch: Batch) -> None:
@@ -213,13 +213,13 @@ class Evaluator:
         if heat is not None and cal.expected_miss is not None and ok.any():
             self.used_calibration_label = label
             miss = (cal.ends - fut[:, None, -1]).norm(dim=-1).min(dim=1).values > MISS_THRESHOLD_M
-            self.expected.append(cal.expected_miss[ok].double().numpy())
-            self.observed.append(miss[ok].double().numpy())
+            self.expected.append(cal.expected_miss[ok].double().cpu().numpy())
+            self.observed.append(miss[ok].double().cpu().numpy())
             res = self.module.output_resolution_m
-            self.nll.append(endpoint_nll(heat[ok], fut[ok][:, -1], res).numpy())
-        if self.oracle is not None:
+            self.nll.append(endpoint_nll(heat[ok], fut[ok][:, -1], res).cpu().numpy())
+        if self.oracle is not None:  # the oracle works on the host
             known, ofc = self.oracle_forecasts(batch)
-            self._score(self.oracle_scores, ofc, ok[known], fut[known])
+            self._score(self.oracle_scores, ofc, ok.cpu()[known], fut.cpu()[known])
 
     def run(self, batches: Iterable[Batch]) -> EvalResult:
         """Evaluate every batch; returns the summary."""
@@ -227,7 +227,7 @@ class Evaluator:
         for batch in batches:
             self.step(batch)
             n += len(batch)
-            n_ok += int((batch.has_future.bool() & batch.future_valid[:, -1].bool()).sum())
+            n_ok += int((batch.has_future.bool() & batch.future_valid[:, -1].bool()).sum().item())
         cal = None
         if self.expected:
             cal = reliability(
