@@ -156,9 +156,11 @@ def calibration_figure(records: Sequence[RunRecord], out: Path) -> Figure:
     for x, y, n in zip(expected[keep], observed[keep], count[keep], strict=True):
         ax.annotate(f"{int(n)}", (x, y), fontsize=6, textcoords="offset points", xytext=(3, -8))
     nll = ev.metrics.get("nll")
-    title = "calibration of the miss probability (MR sampler)"
+    title = f"calibration of the miss probability ({cal.get('sampler', 'mr')} sampler)"
     if isinstance(nll, int | float):
         title += f"\nendpoint NLL = {nll:.3f} nats"
+    if isinstance(cal.get("ece"), int | float):
+        title += f", ECE = {cal['ece']:.3f}"
     ax.set(xlabel="expected miss probability (heatmap)", ylabel="observed miss rate",
            xlim=(0, 1), ylim=(0, 1), title=title)  # fmt: skip
     ax.legend(fontsize=8)

@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
-from home_lab.reporting.cells import Cell, pick_runs
+from home_lab.reporting.cells import Cell, pick_runs, run_metrics
 from home_lab.reporting.collect import RunRecord
 from home_lab.reporting.figures import Figure, tradeoff_points
 from home_lab.reporting.latex import format_value
@@ -83,13 +83,60 @@ def oracle_section(records: Sequence[RunRecord]) -> list[str]:
         "|---" + "|---:" * len(ORACLE_KEYS) + "|",
     ]
     oracle = ev.metrics["oracle"]
-    for label, ours in (ev.metrics.get("samplers") or {}).items():
+    samplers = ev.metrics.get("samplers") or {}
+    for label in sorted(samplers, key=_sampler_order):
+        ours = samplers[label]
         theirs = oracle.get(label) or {}
         cells = [f"{format_value(k, ours.get(k))} / {format_value(k, theirs.get(k))}"
                  for k in ORACLE_KEYS]  # fmt: skip
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    for cv in pick_runs(records, "constant_velocity", ()):
+        base, _ = run_metrics(cv, "mr")
+        if base:
+            cells = [format_value(k, base.get(k)) for k in ORACLE_KEYS]
+            lines.append(f"| constant velocity (`{cv.label()}`) | " + " | ".join(cells) + " |")
     if ev.metrics.get("nll") is not None:
         lines += ["", f"Endpoint NLL under the model's heatmap: {ev.metrics['nll']:.3f} nats."]
+    return lines
+
+
+def _sampler_order(label: str) -> tuple[int, str]:
+    order = {"nms": 0, "kmeans": 1, "mr": 2, "regression": 3}
+    return (order.get(label, 4), label)
+
+
+def diagnostics(records: Sequence[RunRecord]) -> list[str]:
+    """Numbers that tell noise, model and data apart when a claim does not show."""
+    runs = pick_runs(records, "heatmap", HEATMAP_SWEEPS)
+    evs = [e for r in runs for e in ([r] if r.kind == "evaluation" else r.evaluations) if e.ok]
+    if not evs:
+        return ["No heatmap evaluation: nothing to diagnose."]
+    m = evs[0].metrics
+    n = int(m.get("num_samples") or 0)
+    mr = (m.get("samplers") or {}).get("mr") or {}
+    lines = [f"From `{evs[0].label()}/metrics.json`:", ""]
+    if n and "MR_6" in mr:
+        p = float(mr["MR_6"])
+        se = (p * (1 - p) / n) ** 0.5
+        lines.append(
+            f"- Sampling noise: {n} scenes, so MR_6 = {_pct(p)} has a standard error of "
+            f"{100 * se:.1f} points; differences between samplers under about "
+            f"{200 * se:.1f} points are within noise (they share the scenes, so this is "
+            "conservative)."
+        )
+    oracle = (m.get("oracle") or {}).get("mr") or {}
+    if "MR_1" in oracle and "MR_6" in oracle and "MR_6" in mr:
+        lines.append(
+            f"- Multimodality of the world: the oracle (MR sampler on the re-simulated "
+            f"futures) has MR_1 = {_pct(oracle['MR_1'])} and MR_6 = {_pct(oracle['MR_6'])}; on "
+            "Argoverse 1 even the best models have MR_1 near 50-60% (the paper's tables). A "
+            "small oracle MR_1 means one endpoint covers most futures: the world is not very "
+            "multimodal, which leaves the K = 6 samplers little to win over each other."
+        )
+        lines.append(
+            f"- Model against oracle: MR_6 {_pct(mr['MR_6'])} vs {_pct(oracle['MR_6'])}: the "
+            "gap is what the model (size, training length) leaves on the table."
+        )
     return lines
 
 
@@ -153,6 +200,7 @@ def render_readme(
             "",
         ]
     lines += ["## Synthetic world: model against the oracle", "", *oracle_section(records), ""]
+    lines += ["## Diagnostics", "", *diagnostics(records), ""]
     lines += ["## Figures", ""]
     for fig in figures:
         if fig.path is not None:
