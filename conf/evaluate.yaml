@@ -17,6 +17,7 @@ ckpt_path: ???                # the checkpoint to evaluate (constant velocity: a
 train_config: auto            # auto: <ckpt>/../../config.yaml if present | null | a path
 completion_ckpt: null         # a model=completion checkpoint; null: the fallback below
 completion_fallback: constant_acceleration   # or linear (see home_lab.evaluation.completion)
+completion_pin_endpoint: true # the MLP's last position := the sampled endpoint (FDE/MR = the sampler's)
 split: val                    # train | val | test
 device: auto                  # auto (cuda if available) | cpu | cuda
 limit_batches: null           # evaluate only the first N batches

@@ -10,6 +10,9 @@ evaluator uses one of two parameter-free methods, both exact at the endpoint:
   the endpoint, p(t) = p0 + (t / T) (p_end - p0).
 
 ``metrics.json`` records which one was used (``completion``: ``mlp`` or the fallback name).
+With ``pin_endpoint`` (the evaluation default) the MLP's last position is replaced by the
+sampled endpoint, so FDE and MR measure the sampler's endpoints and only the path before
+the last step comes from the completion model (``completion_pinned`` in metrics.json).
 """
 
 from __future__ import annotations
@@ -87,6 +90,7 @@ class Completion:
         future_steps: T_f (used by the fallback).
         step_s: time between future steps (s).
         fallback: the fallback method (see the module docstring).
+        pin_endpoint: make the MLP's trajectories end exactly on their endpoints.
     """
 
     def __init__(
@@ -95,6 +99,7 @@ class Completion:
         future_steps: int,
         step_s: float = 0.1,
         fallback: Fallback = "constant_acceleration",
+        pin_endpoint: bool = True,
     ) -> None:
         if fallback not in FALLBACKS:
             raise ValueError(f"completion fallback must be one of {FALLBACKS}, got {fallback!r}")
@@ -104,6 +109,7 @@ class Completion:
             step_s,
             fallback,
         )
+        self.pin_endpoint = pin_endpoint
 
     @property
     def name(self) -> str:
@@ -114,7 +120,10 @@ class Completion:
     def __call__(self, history: torch.Tensor, endpoints: torch.Tensor) -> torch.Tensor:
         """(B, T_h, 4) target history, (B, K, 2) endpoints -> (B, K, T_f, 2) metres."""
         if self.model is not None:
-            return self.model(history.float(), endpoints.float())
+            traj = self.model(history.float(), endpoints.float())
+            if self.pin_endpoint:
+                traj = torch.cat([traj[:, :, :-1], endpoints[:, :, None].to(traj.dtype)], dim=2)
+            return traj
         return kinematic_completion(
             history, endpoints.float(), self.future_steps, self.step_s, self.fallback
         )

@@ -146,6 +146,7 @@ def evaluate(cfg: DictConfig, overrides: list[str]) -> dict[str, Any]:
         future_steps=cfg.data.num_future,
         step_s=ev_cfg.step_s,
         fallback=cfg.completion_fallback,
+        pin_endpoint=bool(cfg.get("completion_pin_endpoint", True)),
     )
     datamodule = instantiate(cfg.datamodule, rasterizer=instantiate(cfg.raster))
     datamodule.prepare_split(cfg.split)
@@ -195,6 +196,7 @@ def metrics_json(
         "git": git_version(Path(__file__).resolve().parent),
         "overrides": list(overrides),
         "completion": completion.name,
+        "completion_pinned": completion.pin_endpoint,
         "sampler_config": OmegaConf.to_container(cfg.sampler, resolve=True),
         "samplers": result.samplers,
         "oracle": result.oracle,

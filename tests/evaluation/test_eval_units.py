@@ -201,3 +201,18 @@ def test_oracle_trajectories_end_on_the_endpoints() -> None:
     np.testing.assert_allclose(got[:, :, -1], ends.numpy(), atol=1e-5)
     frac = (np.arange(1, 31) / 30)[None, None, :, None]
     np.testing.assert_allclose(got, fut[:, :3] + 0.5 * frac, atol=1e-4)
+
+
+def test_mlp_completion_pins_the_endpoint() -> None:
+    from home_lab.models.completion import TrajectoryCompletion
+
+    torch.manual_seed(0)
+    mlp = TrajectoryCompletion(history_steps=20, future_steps=30).eval()
+    hist = history(np.array([[4.0, 1.0], [0.0, -3.0]]))
+    ends = torch.randn(2, 4, 2) * 10
+    raw = Completion(mlp, 30, pin_endpoint=False)(hist, ends)
+    pinned = Completion(mlp, 30)(hist, ends)
+    assert torch.equal(pinned[:, :, :-1], raw[:, :, :-1]) and torch.equal(pinned[:, :, -1], ends)
+    with torch.no_grad():
+        assert torch.allclose(raw, mlp(hist, ends))
+    assert Completion(mlp, 30).name == "mlp"

@@ -24,7 +24,7 @@ HEADLINE = {"minADE_1", "minFDE_1", "MR_1", "minADE_6", "minFDE_6", "MR_6", "p_m
             "p_minFDE_6", "brier_minFDE_6"}  # fmt: skip
 CONTRACT = {"kind", "checkpoint", "train_run", "model", "data", "split", "num_samples",
             "seed", "git", "overrides", "samplers", "oracle", "calibration", "nll",
-            "completion"}  # fmt: skip
+            "completion", "completion_pinned"}  # fmt: skip
 
 
 def compose_cfg(name: str, overrides: list[str]) -> DictConfig:
