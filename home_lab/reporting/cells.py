@@ -52,7 +52,8 @@ def pick_runs(
     """The runs of one row: those of ``model`` from the first of ``sweeps`` that has any.
 
     Falls back to runs of that model from any sweep (or none) when no preferred sweep has one;
-    regression runs must have ``num_modes`` modes when it is given (6 for Table II).
+    regression runs must have ``num_modes`` modes when it is given (6 for Table II). Of several
+    folders of the same sweep, only the newest counts.
     """
     pool = [
         r
@@ -62,8 +63,18 @@ def pick_runs(
     for sweep in sweeps:
         chosen = [r for r in pool if r.sweep == sweep]
         if chosen:
-            return chosen
+            return newest_sweep(chosen)
     return pool
+
+
+def newest_sweep(runs: Sequence[RunRecord]) -> list[RunRecord]:
+    """The runs of the most recent Hydra sweep folder among ``runs`` (a re-run of a sweep
+    replaces the older one instead of being averaged with it as if it were more seeds)."""
+    dirs = {r.sweep_dir for r in runs if r.sweep_dir is not None}
+    if len(dirs) <= 1:
+        return list(runs)
+    newest = max(dirs, key=lambda d: ((d / "multirun.yaml").stat().st_mtime, str(d)))
+    return [r for r in runs if r.sweep_dir in (None, newest)]
 
 
 def _evaluation(run: RunRecord, label: str) -> dict[str, Any] | None:

@@ -53,6 +53,7 @@ class RunRecord:
         metrics: the parsed metrics.json ({} unless ok).
         train_run: for an evaluation, the training run directory it evaluated.
         evaluations: for a training run, the evaluations of its checkpoints.
+        sweep_dir: the Hydra sweep folder (holding ``multirun.yaml``) of a multirun job.
     """
 
     path: Path
@@ -69,6 +70,7 @@ class RunRecord:
     metrics: dict[str, Any] = field(default_factory=dict)
     train_run: Path | None = None
     evaluations: list[RunRecord] = field(default_factory=list)
+    sweep_dir: Path | None = None
 
     @property
     def ok(self) -> bool:
@@ -148,6 +150,8 @@ def read_run(run: Path) -> RunRecord:
     status, error, overrides = _status(run, bool(metrics))
     kind = "evaluation" if metrics.get("kind") == "evaluation" else "train"
     rec = RunRecord(path=run, kind=kind, status=status, error=error, overrides=overrides)
+    if (run.parent / "multirun.yaml").is_file():
+        rec.sweep_dir = run.parent
     if status == "ok":
         rec.metrics = metrics
     cfg = _load_config(run)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import re
 from pathlib import Path
 from typing import Any
@@ -60,6 +61,12 @@ def runs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
     out["t2"]["heatmap"] = [val(rng), val(rng)]
     write_train_run(t2 / "2", "heatmap", "table2_output", 0, out["t2"]["heatmap"][0])
     write_train_run(t2 / "3", "heatmap", "table2_output", 1, out["t2"]["heatmap"][1])
+    # an older run of the same sweep: replaced by the newer folder, not averaged with it
+    old = root / "multirun" / "table2_output" / "2025-01-01_00-00-00"
+    write_train_run(old / "0", "heatmap", "table2_output", 0, val(rng))
+    for sweep_dir, mtime in ((old, 1.0e9), (t2, 2.0e9)):
+        (sweep_dir / "multirun.yaml").write_text("hydra: {}\n")
+        os.utime(sweep_dir / "multirun.yaml", (mtime, mtime))
     t3 = write_train_run(
         root / "multirun" / "table3_sampling" / "x" / "0", "heatmap", "table3_sampling", 0, val(rng)
     )
