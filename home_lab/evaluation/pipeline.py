@@ -119,7 +119,8 @@ def write_submission(cfg: DictConfig, result: EvalResult, datamodule: Any, run_d
     if fmt == "argoverse1":
         return write_argoverse1(run_dir / "submission_av1.h5", ids, city, get["prob"])
     ds = datamodule.dataset(cfg.split)
-    focal = {ds.sample(i).seq_id: ds.sample(i).track_ids[0] for i in range(len(ds))}
+    samples = (ds.sample(i) for i in range(len(ds)))
+    focal = {s.seq_id: s.track_ids[0] for s in samples}  # row 0 is the focal track
     tracks = [focal[s] for s in ids]
     return write_argoverse2(run_dir / "submission_av2.parquet", ids, tracks, city, get["prob"])
 
