@@ -215,7 +215,8 @@ def lane_change_safe(
     """(B, V) bool: the gaps in ``target`` lane around ``s_new`` are acceptable.
 
     Vehicles on the target lane, on its (unique) successor and on its (unique) predecessor
-    count, at their distance along that chain.
+    count, at their distance along that chain. Only the asking vehicles are checked (against
+    the vehicles of their own world).
 
     Args:
         st: state.
@@ -224,21 +225,26 @@ def lane_change_safe(
         s_new: (B, V) arc length the vehicle would have on the target lane.
         asking: (B, V) bool, vehicles that want to change.
     """
+    b, i = np.nonzero(asking)
+    out = np.zeros_like(asking)
+    if len(b) == 0:
+        return out
     occ, ghost = occupancy(st, tab)
-    oj, gj, sj = occ[:, None, :], ghost[:, None, :], st.s[:, None, :]
-    tsafe = np.maximum(target, 0)
-    nxt, prv = tab.single_succ[tsafe], tab.single_pred[tsafe]
-    half = (st.veh_len[:, None, :] + st.veh_len[:, :, None]) / 2
-    vi, vj = st.v[:, :, None], st.v[:, None, :]
-    bad = np.zeros(oj.shape[:1] + (st.shape[1], st.shape[1]), bool)
+    oj, gj, sj = occ[b], ghost[b], st.s[b]  # (n, V): the others of each asking vehicle's world
+    tl, sn = target[b, i], s_new[b, i]
+    nxt, prv = tab.single_succ[tl], tab.single_pred[tl]
+    half = (st.veh_len[b] + st.veh_len[b, i][:, None]) / 2
+    vi, vj = st.v[b, i][:, None], st.v[b]
+    bad = np.zeros(oj.shape, bool)
     chain = (
-        (target, sj - s_new[:, :, None]),
-        (nxt, sj + (tab.length[tsafe] - s_new)[:, :, None]),
-        (prv, sj - (tab.length[np.maximum(prv, 0)] + s_new)[:, :, None]),
+        (tl, sj - sn[:, None]),
+        (nxt, sj + (tab.length[tl] - sn)[:, None]),
+        (prv, sj - (tab.length[np.maximum(prv, 0)] + sn)[:, None]),
     )
     for lanes, dg in chain:
-        li = np.where(asking & (lanes >= 0), lanes, _NONE_I)[:, :, None]
+        li = np.where(lanes >= 0, lanes, _NONE_I)[:, None]
         on = (oj == li) | (gj == li)
         bad |= on & (dg >= 0) & (dg < half + np.maximum(6.0, 0.8 * vi + 2.0 * (vi - vj)))
         bad |= on & (dg < 0) & (-dg < half + np.maximum(6.0, 1.2 * vj + 2.0 * (vj - vi)))
-    return asking & ~bad.any(-1)
+    out[b, i] = ~bad.any(-1)
+    return out
