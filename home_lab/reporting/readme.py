@@ -25,6 +25,18 @@ def _pct(v: float | None) -> str:
     return "--" if v is None else f"{100 * v:.1f}%"
 
 
+def _noise(records: Sequence[RunRecord], p: float | None, margin: float) -> str:
+    """`` (within noise)`` when ``margin`` is under two standard errors of an MR of ``p``."""
+    runs = pick_runs(records, "heatmap", HEATMAP_SWEEPS)
+    evs = [e for r in runs for e in ([r] if r.kind == "evaluation" else r.evaluations) if e.ok]
+    n = int(evs[0].metrics.get("num_samples") or 0) if evs else 0
+    if p is None or n == 0:
+        return ""
+    two_se = 2 * (p * (1 - p) / n) ** 0.5
+    within = "within" if abs(margin) < two_se else "beyond"
+    return f"; margin {100 * margin:.1f} points, {within} 2 SE = {100 * two_se:.1f} points"
+
+
 def expectations(tables: dict[str, TableResult], records: Sequence[RunRecord]) -> list[str]:
     """The paper's three qualitative claims, checked on the measured values."""
     lines = []
@@ -35,9 +47,11 @@ def expectations(tables: dict[str, TableResult], records: Sequence[RunRecord]) -
     else:
         beats = [v < reg for v in (scal, img) if v is not None]
         verdict = "holds" if all(beats) else "does not hold"
+        margin = min(reg - v for v in (scal, img) if v is not None)
         lines.append(
             f"- Heatmap heads beat regression on MR_6: **{verdict}** (regression {_pct(reg)}, "
-            f"scalar-bottleneck heatmap {_pct(scal)}, image heatmap {_pct(img)})."
+            f"scalar-bottleneck heatmap {_pct(scal)}, image heatmap {_pct(img)}"
+            f"{_noise(records, reg, margin)})."
         )
     t3 = tables["table3_sampling"]
     mr6 = [_value(t3, i, "MR_6") for i in range(4)]
@@ -48,6 +62,9 @@ def expectations(tables: dict[str, TableResult], records: Sequence[RunRecord]) -
         best = min(v for v in mr6 if v is not None)
         verdict = "holds" if mr6[2] == best else "does not hold"
         vals = ", ".join(f"{n} {_pct(v)}" for n, v in zip(names, mr6, strict=True))
+        others = min(v for i, v in enumerate(mr6) if i != 2 and v is not None)
+        assert mr6[2] is not None
+        vals += _noise(records, mr6[2], others - mr6[2])
         lines.append(f"- MR sampler has the lowest MR_6 of the four: **{verdict}** ({vals}).")
     points, _ = tradeoff_points(records)
     if len(points) < 2:
