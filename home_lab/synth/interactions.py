@@ -1,16 +1,16 @@
-"""Vehicle-vehicle interactions, vectorised over (B, V, V) pairs of each world.
+"""Vehicle-vehicle interactions within each world.
 
 * :func:`leaders_pairwise`: the nearest vehicle ahead of each vehicle along its path (current
-  lane, the chosen next lane, the one after it), including vehicles that are still half in this lane
-  during a lane change, vehicles that just took a sibling branch of a fork, and the other side
-  of a merge (zipper order by distance to the merge point).
-* :func:`junction_wait`: who may enter a junction. A junction serves one approach at a time:
-  a vehicle may enter only while no vehicle of another approach holds it (is inside or has
-  been granted), ties between new requests go to the one nearest its stop line. At stop
-  controlled junctions a vehicle must first come to a stop at the line.
-* :func:`lane_change_safe`: gap acceptance in the target lane.
-
-Pair arrays put the vehicle in question on axis 1 (i) and the other vehicle on axis 2 (j).
+  lane, the chosen next lane, the one after it), including vehicles that are still half in
+  this lane during a lane change, vehicles that just took a sibling branch of a fork, and the
+  other side of a merge (zipper order by distance to the merge point), by comparing every
+  (B, V, V) pair; the reference of the sorted :func:`home_lab.synth.leaders.leaders`.
+* :func:`junction_wait`: who may enter a junction. A vehicle near its stop line may enter
+  when none of the connectors it may take conflicts (geometrically, see
+  :attr:`LaneTable.conflict_s`) with one held by a vehicle of another approach that has not
+  yet cleared the conflict; ties between new requests go to the one nearest its line. At stop
+  controlled junctions a vehicle must first come to a (rolling, < 1 m/s) stop at the line.
+* :func:`lane_change_safe`: gap acceptance on the target lane and its neighbours in line.
 """
 
 from __future__ import annotations

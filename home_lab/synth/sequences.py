@@ -1,12 +1,15 @@
 """5 s sequences: simulate batches of worlds, pick the AV and the target, write CSVs.
 
 A world is spawned around a random point, warmed up for :data:`WARMUP_STEPS` (3 s) so that
-car following settles, then recorded for 50 steps at 10 Hz (20 observed + 30 future). The AV
-is the moving vehicle nearest the world centre; other tracks are written only while within
+car following settles, then recorded for 50 steps at 10 Hz (20 observed + 30 future). Half
+the worlds are centred on a fork (see :mod:`home_lab.synth.spawn`). The AV is a moving
+vehicle near the world centre; other tracks are written only while within
 :data:`SENSOR_RANGE_M` of the AV, so they enter and leave like real ones. The target (AGENT) is
 chosen as in Argoverse: a moving vehicle observed over the whole window, preferring ones with a
-route decision within reach at the last observed step (an "interesting" one). The preference
-looks only at the state at the last observed step, never at what the future then draws.
+route decision within reach at the last observed step (an "interesting" one); a world whose
+target has none is discarded with probability :data:`REJECT_PLAIN` (in its first attempts).
+The preference looks only at the state at the last observed step, never at what the future
+then draws.
 """
 
 from __future__ import annotations
