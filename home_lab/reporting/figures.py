@@ -72,21 +72,27 @@ def tradeoff_figure(records: Sequence[RunRecord], out: Path) -> Figure:
     if not points:
         return Figure("tradeoff", None, why or "no heatmap evaluation with sampler=all")
     runs = pick_runs(records, "heatmap", ("tradeoff",) + HEATMAP_SWEEPS)
-    fig, (ax, bx) = plt.subplots(1, 2, figsize=(10, 4))
+    fig, (zx, ax, bx) = plt.subplots(1, 3, figsize=(15, 4))
     L, fde, mr = (np.array(v) for v in zip(*points, strict=True))
-    ax.plot(fde, 100 * mr, "o-", color="tab:blue", label="HOME-lab, FDE L = 0..7")
+    for a in (zx, ax):
+        a.plot(fde, 100 * mr, "o-", color="tab:blue", label="HOME-lab, FDE L = 0..7")
+        a.set(xlabel="minFDE$_6$ (m)", ylabel="MR$_6$ (%)")
     for i, l_i in enumerate(L):
-        ax.annotate(f"L={l_i}", (fde[i], 100 * mr[i]), textcoords="offset points", xytext=(4, 4))
+        zx.annotate(f"L={l_i}", (fde[i], 100 * mr[i]), textcoords="offset points", xytext=(4, 4))
+    zx.set_title("ours: the FDE iterations (val)")
     for label, marker in (("nms", "s"), ("kmeans", "^")):
         f, m = cell(runs, label, "minFDE_6").value, cell(runs, label, "MR_6").value
         if f is not None and m is not None:
             ax.plot([f], [100 * m], marker, color="tab:green", label=label.upper())
-    ax.set(xlabel="minFDE$_6$ (m)", ylabel="MR$_6$ (%)", title="ours (val; lower-left is better)")
+    ax.set_title("ours: every sampler (val; lower-left is better)")
     ax.legend(fontsize=8)
     for name, (f, m) in pv.LEADERBOARD.items():
         colour = "tab:blue" if name.startswith("HOME") else "tab:orange"
         bx.plot([f], [100 * m], "o", color=colour)
         bx.annotate(name, (f, 100 * m), fontsize=6, textcoords="offset points", xytext=(3, 2))
+    if any(r.data == "argoverse1" for r in runs):  # same dataset: our curve beside theirs
+        bx.plot(fde, 100 * mr, "o-", color="tab:purple", label="HOME-lab (val), L = 0..7")
+        bx.legend(fontsize=7)
     bx.set(
         xlabel="minFDE$_6$ (m)", ylabel="MR$_6$ (%)", title="paper: Argoverse 1 test leaderboard"
     )
