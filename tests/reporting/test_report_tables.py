@@ -186,7 +186,7 @@ def test_collect_links_evaluations_and_reads_failures(runs: dict[str, Any]) -> N
     assert [(r.model, r.error) for r in failed] == [("scalar_bottleneck", FAIL_MSG)]
     t3 = [r for r in records if r.sweep == "table3_sampling" and r.kind == "train"]
     assert len(t3) == 1 and len(t3[0].evaluations) == 1
-    modes = sorted(r.num_modes for r in records if r.sweep == "modalities")
+    modes = sorted(r.num_modes or 0 for r in records if r.sweep == "modalities")
     assert modes == [1, 3, 6, 10]
 
 
