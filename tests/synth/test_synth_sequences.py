@@ -67,9 +67,8 @@ def test_same_seed_same_bytes(tmp_path: Path) -> None:
     generate(tmp_path / "c", seed=4, workers=1, **kw)
     a, b, c = (_files(tmp_path / k) for k in "abc")
     assert a.keys() == b.keys() and not any(k.endswith(".tmp") for k in a)
-    for k in a:
-        if not k.endswith(".h5"):
-            assert a[k] == b[k], k
+    for k in a:  # maps, CSVs, synth_meta.csv and oracle.h5 alike
+        assert a[k] == b[k], k
     oa, ob = load_oracle(tmp_path / "a/val/oracle.h5"), load_oracle(tmp_path / "b/val/oracle.h5")
     assert oa.keys() == ob.keys() and all(np.array_equal(oa[k], ob[k]) for k in oa)
     assert a["val/data/2000001.csv"] != c["val/data/2000001.csv"]
