@@ -9,10 +9,9 @@ Files read from the official ``map_files/`` folder (``{CITY}`` e.g. ``MIA``, ``{
   ``r_neighbor_id``, repeated ``predecessor`` / ``successor``).
 * ``{CITY}_{ID}_driveable_area_mat_2019_05_28.npy``: (H, W) raster at 1 m/px.
 * ``{CITY}_{ID}_npyimage_to_city_se2_2019_05_28.npy``: (3, 3) matrix mapping city
-  (x, y, 1) to raster (col, row, 1) despite its name. As in the official API, a point belongs
-  to the pixel ``floor(col), floor(row)``: pixel (i, j) covers [i, i + 1) x [j, j + 1), so its
-  centre is at i + 0.5. ``LocalMap`` puts pixel centres at integers; the crop shifts by half a
-  pixel accordingly.
+  (x, y, 1) to raster (col, row, 1) despite its name. As in the official API (which rounds the
+  city coordinates before applying the matrix), pixel centres are at integer coordinates,
+  the convention of ``LocalMap`` too.
 """
 
 from __future__ import annotations
@@ -220,7 +219,7 @@ class Argoverse1Map:
         self, origin: np.ndarray, rot: np.ndarray, radius_m: float
     ) -> tuple[np.ndarray, np.ndarray]:
         """Axis-aligned raster crop around ``origin`` and the local-metres -> crop-px matrix."""
-        col_c, row_c, _ = self.city_to_raster @ np.r_[origin, 1.0] - 0.5
+        col_c, row_c, _ = self.city_to_raster @ np.r_[origin, 1.0]
         scale = float(np.hypot(*self.city_to_raster[:2, 0]))  # px per metre
         half = int(np.ceil(radius_m * scale)) + 1
         col0, row0 = int(round(col_c)) - half, int(round(row_c)) - half
@@ -235,6 +234,5 @@ class Argoverse1Map:
             ]
         pose = np.eye(3)
         pose[:2, :2], pose[:2, 2] = rot, origin
-        # floor-indexed source pixels -> integer-centred crop pixels: subtract half a pixel
-        shift = np.array([[1.0, 0.0, -col0 - 0.5], [0.0, 1.0, -row0 - 0.5], [0.0, 0.0, 1.0]])
+        shift = np.array([[1.0, 0.0, -col0], [0.0, 1.0, -row0], [0.0, 0.0, 1.0]])
         return crop, shift @ self.city_to_raster @ pose

@@ -98,17 +98,21 @@ def test_sample_frame(maps: dict[str, Argoverse1Map]) -> None:
     ("local_xy", "expected"),
     [
         ((0.0, 0.0), True),
-        ((0.0, 5.5), True),
-        ((0.0, -2.5), False),
+        ((0.0, 5.7), True),
+        ((0.0, -2.4), True),  # city y = 97.6: nearest pixel centre y = 98 is drivable
+        ((0.0, -2.6), False),  # city y = 97.4: nearest pixel centre y = 97 is not
         ((65.0, 40.0), True),
         ((20.0, 40.0), False),
     ],
-    ids=["target", "left_lane", "off_road_right", "north_road", "off_road_north"],
+    ids=["target", "left_lane", "edge_in", "edge_out", "north_road", "off_road_north"],
 )
 def test_drivable_area_crop(
     maps: dict[str, Argoverse1Map], local_xy: tuple[float, float], expected: bool
 ) -> None:
-    """Drivable |y - 102| <= 4, or |x - 104| <= 4 north of y = 96 (city), target at (39, 100)."""
+    """Drivable |y - 102| <= 4, or |x - 104| <= 4 north of y = 96 (city), target at (39, 100).
+
+    Pixel centres sit at integer city coordinates (the official API rounds before indexing).
+    """
     s = build_sample(read_sequence(discover_split(FIXTURE, "val")[0], maps))
     col, row, _ = s.map.drivable_transform @ np.array([*local_xy, 1.0])
     assert bool(s.map.drivable[int(np.rint(row)), int(np.rint(col))]) is expected
