@@ -60,7 +60,8 @@ def expectations(tables: dict[str, TableResult], records: Sequence[RunRecord]) -
         lines.append("- MR sampler has the lowest MR_6 of the four: **cannot tell** (missing).")
     else:
         best = min(v for v in mr6 if v is not None)
-        verdict = "holds" if mr6[2] == best else "does not hold"
+        ties = sum(v == best for v in mr6)
+        verdict = "does not hold" if mr6[2] != best else ("holds" if ties == 1 else "ties")
         vals = ", ".join(f"{n} {_pct(v)}" for n, v in zip(names, mr6, strict=True))
         others = min(v for i, v in enumerate(mr6) if i != 2 and v is not None)
         assert mr6[2] is not None

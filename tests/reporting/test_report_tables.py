@@ -174,7 +174,7 @@ def test_readme_figures_and_expectations(runs: dict[str, Any]) -> None:
     lower = sum(b < a for a, b in zip(fde[:-1], fde[1:], strict=True))
     assert f"{lower}/7 steps lower minFDE_6" in text
     mr6 = [s[k]["MR_6"] for k in ("nms", "kmeans", "mr", "fde_L6")]
-    verdict = "holds" if mr6[2] == min(mr6) else "does not hold"
+    verdict = "holds" if mr6[2] < min(mr6[:2] + mr6[3:]) else "does not hold"
     assert f"lowest MR_6 of the four: **{verdict}**" in text
     oracle_mr6 = runs["eval"]["oracle"]["mr"]["MR_6"]
     assert f"{100 * oracle_mr6:.1f}" in text.split("against the oracle")[1]
