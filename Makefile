@@ -5,7 +5,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.setup-stamp
 EXTRAS ?= dev
 
-.PHONY: setup setup-av2 test test-fast lint format typecheck bench demo clean
+.PHONY: setup setup-av2 test test-fast lint format typecheck bench demo reproduce report clean
 
 setup: $(STAMP)
 
@@ -46,6 +46,17 @@ bench: setup
 
 demo: setup
 	$(PY) -m home_lab.demo
+
+# Every table and figure of the paper: sweeps -> evaluation -> reports/ (demo scale: synthetic
+# world, 2 CPU cores, under an hour). make reproduce SCALE=paper DATA=argoverse1 ROOT=/data/av1
+SCALE ?= demo
+DATA  ?= synth
+ROOT  ?=
+reproduce: setup
+	$(PY) sweeps/reproduce.py --scale $(SCALE) --data $(DATA) $(if $(ROOT),--root $(ROOT))
+
+report: setup
+	$(PY) -m home_lab.report
 
 clean:
 	rm -rf outputs multirun runs data_cache .pytest_cache
