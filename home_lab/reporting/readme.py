@@ -158,10 +158,22 @@ def diagnostics(records: Sequence[RunRecord]) -> list[str]:
     return lines
 
 
+def _portable(override: str) -> str:
+    """``key=/abs/path`` under the working directory -> ``key=relative/path``."""
+    key, sep, value = override.partition("=")
+    path = Path(value)
+    if sep and path.is_absolute():
+        try:
+            return f"{key}={path.relative_to(Path.cwd())}"
+        except ValueError:
+            return override
+    return override
+
+
 def run_command(run: RunRecord) -> str:
     """The command that made a run (its entry point and recorded overrides)."""
     entry = "home_lab.evaluate" if run.kind == "evaluation" else "home_lab.train"
-    return f"python -m {entry} " + " ".join(run.overrides)
+    return f"python -m {entry} " + " ".join(_portable(o) for o in run.overrides)
 
 
 def _commands(runs: Sequence[Sequence[RunRecord]]) -> list[str]:
