@@ -94,6 +94,10 @@ def test_module_for_every_head_and_backbone(head: str, backbone: str, tmp_path: 
 @pytest.mark.parametrize("name", options("experiment"))
 def test_experiments_compose(name: str, tmp_path: Path) -> None:
     cfg = compose_cfg([f"experiment={name}"], tmp_path)
+    if cfg.model._target_.endswith("TrajectoryCompletion"):  # no raster: kept by val/FDE
+        assert cfg.callbacks.checkpoint.monitor == "val/FDE"
+        assert cfg.model.future_steps == cfg.data.num_future
+        return
     assert cfg.model.in_channels == instantiate(cfg.raster).num_channels
     assert cfg.model.input_size == cfg.raster.size_px
 
