@@ -9,10 +9,11 @@ Output under ``out``::
     <split>/oracle.h5          oracle futures (see :mod:`home_lab.synth.oracle`), if requested
     <split>/synth_meta.csv     seq_id, city, target_off_lane, attempt per sequence
 
-Sequences are processed in fixed chunks of :data:`CHUNK` consecutive indices; each chunk is
-simulated as one batch, and each sequence only reads its own random streams, so the bytes
-written do not depend on the number of workers. Memory stays flat: a worker holds one chunk,
-the parent streams oracle samples to disk chunk by chunk.
+Sequences are processed in fixed chunks of :data:`CHUNK` (:data:`ORACLE_CHUNK` with the
+oracle) consecutive indices; each chunk is simulated as one batch, and each sequence only
+reads its own random streams, so the bytes written do not depend on the number of workers.
+Memory stays flat: a worker holds one chunk, the parent streams oracle samples to disk chunk
+by chunk.
 """
 
 from __future__ import annotations
@@ -33,6 +34,9 @@ from home_lab.synth.world import SPLIT_DIRS, SynthWorld, build_world, oracle_rng
 from home_lab.types import AV1_HISTORY_STEPS
 
 CHUNK: Final = 128
+#: With the oracle a sequence costs ~100 ms of rollouts, so smaller chunks keep every worker busy
+#: (the output does not depend on the chunking: every sequence has its own seed).
+ORACLE_CHUNK: Final = 8
 
 _WORLD: SynthWorld | None = None
 
@@ -169,9 +173,10 @@ def _write_split(
     folder = out / SPLIT_DIRS[split]
     folder.mkdir(parents=True, exist_ok=True)
     split_root = folder.parent
+    chunk = ORACLE_CHUNK if rollouts_r > 0 else CHUNK
     tasks = [
-        (seed, split, list(range(i, min(i + CHUNK, n))), folder, rollouts_r)
-        for i in range(0, n, CHUNK)
+        (seed, split, list(range(i, min(i + chunk, n))), folder, rollouts_r)
+        for i in range(0, n, chunk)
     ]
     writer: OracleWriter | None = None  # opened after the workers fork
     meta_tmp = split_root / "synth_meta.csv.tmp"
