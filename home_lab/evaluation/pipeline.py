@@ -17,7 +17,6 @@ from home_lab.evaluation.completion import Completion
 from home_lab.evaluation.oracle import OracleForecaster
 from home_lab.evaluation.runner import EvalResult, Evaluator
 from home_lab.evaluation.setup import (
-    git_version,
     load_completion,
     load_module,
     merge_train_config,
@@ -28,6 +27,7 @@ from home_lab.evaluation.submission import to_city, write_argoverse1, write_argo
 from home_lab.raster.geometry import Grid
 from home_lab.synth.oracle import load_oracle
 from home_lab.train import write_json
+from home_lab.version import code_version
 
 SPLITS = ("train", "val", "test")
 FORMATS = ("argoverse1", "argoverse2")
@@ -194,7 +194,7 @@ def metrics_json(
         "num_samples": result.num_samples,
         "num_labelled": result.num_labelled,
         "seed": int(cfg.seed),
-        "git": git_version(Path(__file__).resolve().parent),
+        "git": code_version(),
         "overrides": list(overrides),
         "completion": completion.name,
         "completion_pinned": completion.pin_endpoint,

@@ -9,7 +9,6 @@ the evaluation config's own).
 
 from __future__ import annotations
 
-import subprocess
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Final
@@ -118,15 +117,3 @@ def model_name(module: HomeLitModule) -> str:
         if isinstance(head, cls):
             return name
     return type(head or model).__name__
-
-
-def git_version(repo: Path) -> str:
-    """``git describe --always --dirty`` of ``repo``, or ``unknown``."""
-    try:
-        out = subprocess.run(
-            ["git", "describe", "--always", "--dirty"],
-            cwd=repo, capture_output=True, text=True, timeout=10, check=True,
-        )  # fmt: skip
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
-    return out.stdout.strip() or "unknown"

@@ -7,7 +7,6 @@
 
 from __future__ import annotations
 
-import subprocess
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,6 +16,7 @@ from home_lab.reporting.cells import pick_runs
 from home_lab.reporting.collect import RunRecord, collect_runs
 from home_lab.reporting.readme import render_readme
 from home_lab.reporting.tables import HEATMAP_SWEEPS, TableResult, render_markdown, write_tables
+from home_lab.version import code_version
 
 
 @dataclass
@@ -27,19 +27,6 @@ class Report:
     tables: dict[str, TableResult]
     figures: list[figs.Figure]
     records: list[RunRecord]
-
-
-def code_version(repo: Path | None = None) -> str:
-    """``git describe --always --dirty`` of the code, or ``unknown`` outside a git checkout."""
-    root = repo or Path(__file__).resolve().parents[2]
-    try:
-        out = subprocess.run(
-            ["git", "describe", "--always", "--dirty"],
-            cwd=root, capture_output=True, text=True, timeout=10, check=True,
-        )  # fmt: skip
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
-    return out.stdout.strip() or "unknown"
 
 
 def qualitative(records: Sequence[RunRecord], out: Path, scenes: Sequence[int]) -> figs.Figure:
