@@ -9,7 +9,7 @@ channels (``convs_per_stage`` and ``channels`` change it).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import torch
 from torch import nn
@@ -30,10 +30,39 @@ def _check_stages(name: str, channels: Sequence[int], per_stage: Sequence[int]) 
 
 
 class RasterBackbone(nn.Module):
-    """Base class: records the output channels and the total downsampling factor."""
+    """Base class: a stem, then stages of units each ended by a 2x2 max-pool.
+
+    Subclasses call :meth:`_build_stages`, which records the output channels and the total
+    downsampling factor.
+    """
 
     out_channels: int
     downsample: int
+
+    def _build_stages(
+        self,
+        stem: list[nn.Module],
+        unit: Callable[[int, int, bool], nn.Module],
+        c_in: int,
+        channels: Sequence[int],
+        per_stage: Sequence[int],
+        coord: bool,
+        width_mult: float,
+    ) -> None:
+        layers = list(stem)
+        for c, n in zip(channels, per_stage, strict=True):
+            c_out = scaled(c, width_mult)
+            for _ in range(n):
+                layers.append(unit(c_in, c_out, coord))
+                c_in = c_out
+            layers.append(nn.MaxPool2d(2))
+        self.layers = nn.Sequential(*layers)
+        self.out_channels = c_in
+        self.downsample = 2 ** len(channels)
+
+    def forward(self, raster: torch.Tensor) -> torch.Tensor:
+        """(B, C, H, W) float raster in [0, 1] -> (B, C_out, H / 2^P, W / 2^P)."""
+        return self.layers(raster)
 
     def encoding_size(self, input_size: int) -> int:
         """Side of the encoding for a square input of ``input_size`` pixels."""
@@ -66,21 +95,9 @@ class PaperCNN(RasterBackbone):
     ) -> None:
         super().__init__()
         _check_stages("PaperCNN", channels, convs_per_stage)
-        layers: list[nn.Module] = []
-        c_in = in_channels
-        for c, n in zip(channels, convs_per_stage, strict=True):
-            c_out = scaled(c, width_mult)
-            for _ in range(n):
-                layers.append(ConvBnRelu(c_in, c_out, coord))
-                c_in = c_out
-            layers.append(nn.MaxPool2d(2))
-        self.layers = nn.Sequential(*layers)
-        self.out_channels = c_in
-        self.downsample = 2 ** len(channels)
-
-    def forward(self, raster: torch.Tensor) -> torch.Tensor:
-        """(B, C, H, W) float raster in [0, 1] -> (B, C_out, H / 2^P, W / 2^P)."""
-        return self.layers(raster)
+        self._build_stages(
+            [], ConvBnRelu, in_channels, channels, convs_per_stage, coord, width_mult
+        )
 
 
 class ResidualBlock(nn.Module):
@@ -128,18 +145,8 @@ class ResidualCoordNet(RasterBackbone):
     ) -> None:
         super().__init__()
         _check_stages("ResidualCoordNet", channels, blocks_per_stage)
-        c_in = scaled(stem_channels, width_mult)
-        layers: list[nn.Module] = [ConvBnRelu(in_channels, c_in, coord)]
-        for c, n in zip(channels, blocks_per_stage, strict=True):
-            c_out = scaled(c, width_mult)
-            for _ in range(n):
-                layers.append(ResidualBlock(c_in, c_out, coord))
-                c_in = c_out
-            layers.append(nn.MaxPool2d(2))
-        self.layers = nn.Sequential(*layers)
-        self.out_channels = c_in
-        self.downsample = 2 ** len(channels)
-
-    def forward(self, raster: torch.Tensor) -> torch.Tensor:
-        """(B, C, H, W) float raster in [0, 1] -> (B, C_out, H / 2^P, W / 2^P)."""
-        return self.layers(raster)
+        stem = scaled(stem_channels, width_mult)
+        self._build_stages(
+            [ConvBnRelu(in_channels, stem, coord)],
+            ResidualBlock, stem, channels, blocks_per_stage, coord, width_mult,
+        )  # fmt: skip
