@@ -30,12 +30,14 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 
 from home_lab.synth.oracle import OracleWriter, rollouts
 from home_lab.synth.sequences import NUM_STEPS, simulate_batch, write_csv
+from home_lab.synth.traffic import warm_up
 from home_lab.synth.world import SPLIT_DIRS, SynthWorld, build_world, oracle_rng
 from home_lab.types import AV1_HISTORY_STEPS
 
-CHUNK: Final = 128
-#: With the oracle a sequence costs ~100 ms of rollouts, so smaller chunks keep every worker busy
-#: (the output does not depend on the chunking: every sequence has its own seed).
+#: Small enough that the chunks spread evenly over the workers (the output does not depend on
+#: the chunking: every sequence has its own seed).
+CHUNK: Final = 32
+#: With the oracle a sequence costs tens of ms of rollouts, so smaller chunks still.
 ORACLE_CHUNK: Final = 8
 
 _WORLD: SynthWorld | None = None
@@ -54,15 +56,12 @@ class ChunkResult:
     oracle: list[tuple[str, str, np.ndarray, np.ndarray]]
 
 
-def _init_worker(seed: int) -> None:
-    global _WORLD
-    _WORLD = build_world(seed)
-
-
 def _get_world(seed: int) -> SynthWorld:
+    """The world of ``seed``, built once per process (forked workers inherit the parent's)."""
+    global _WORLD
     if _WORLD is None or _WORLD.seed != seed:
-        _init_worker(seed)
-    assert _WORLD is not None
+        _WORLD = build_world(seed)
+        warm_up(_WORLD.table)
     return _WORLD
 
 
@@ -71,7 +70,7 @@ def run_chunk(
 ) -> ChunkResult:
     """Simulate, write the CSVs of, and (optionally) roll out one chunk of sequences."""
     world = _get_world(seed)
-    records = simulate_batch(world, split, indices, batch_worlds=CHUNK)
+    records = simulate_batch(world, split, indices, batch_worlds=len(indices))
     steps = AV1_HISTORY_STEPS if split == "test" else NUM_STEPS
     meta, oracle = [], []
     for rec in records:
@@ -100,8 +99,9 @@ def _results(
     if workers <= 1:
         yield from map(_star, tasks)
         return
+    _get_world(seed)  # built (and the simulator kernel loaded) before the workers fork
     ctx = mp.get_context("fork" if os.name == "posix" else "spawn")
-    with ctx.Pool(workers, initializer=_init_worker, initargs=(seed,)) as pool:
+    with ctx.Pool(workers, initializer=_get_world, initargs=(seed,)) as pool:
         yield from pool.imap(_star, tasks)
 
 
@@ -134,7 +134,7 @@ def generate(
         if n < 0:
             raise ValueError(f"synth: {name} must be >= 0, got {n}")
     out = Path(out)
-    world = build_world(seed)
+    world = _get_world(seed)
     world.write_maps(out / "map_files")
     counts = {"train": n_train, "val": n_val, "test": n_test}
     total = sum(counts.values())

@@ -1,16 +1,12 @@
-"""Vehicle-vehicle interactions within each world.
+"""Vehicle-vehicle interaction zones, and a numpy reference for the compiled leader search.
 
-* :func:`leaders_pairwise`: the nearest vehicle ahead of each vehicle along its path (current
-  lane, the chosen next lane, the one after it), including vehicles that are still half in
-  this lane during a lane change, vehicles that just took a sibling branch of a fork, and the
-  other side of a merge (zipper order by distance to the merge point), by comparing every
-  (B, V, V) pair; the reference of the sorted :func:`home_lab.synth.leaders.leaders`.
-* :func:`junction_wait`: who may enter a junction. A vehicle near its stop line may enter
-  when none of the connectors it may take conflicts (geometrically, see
-  :attr:`LaneTable.conflict_s`) with one held by a vehicle of another approach that has not
-  yet cleared the conflict; ties between new requests go to the one nearest its line. At stop
-  controlled junctions a vehicle must first come to a (rolling, < 1 m/s) stop at the line.
-* :func:`lane_change_safe`: gap acceptance on the target lane and its neighbours in line.
+The rules themselves (leaders, junction grants, lane-change gaps) are compiled in
+:mod:`home_lab.synth.traffic`. :func:`leaders_pairwise` finds the nearest vehicle ahead of
+each vehicle along its path (current lane, the chosen next lane, the one after it), including
+vehicles that are still half in this lane during a lane change, vehicles that just took a
+sibling branch of a fork, and the other side of a merge (zipper order by distance to the merge
+point), by comparing every (B, V, V) pair with numpy: an independent formulation that tests
+hold :func:`home_lab.synth.traffic.leaders` against.
 """
 
 from __future__ import annotations
@@ -53,7 +49,7 @@ def occupancy(st: SimState, tab: LaneTable) -> tuple[np.ndarray, np.ndarray]:
 def leaders_pairwise(st: SimState, tab: LaneTable) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Nearest leader of every vehicle, by comparing every pair of vehicles of a world.
 
-    The reference for :func:`home_lab.synth.leaders.leaders` (same result, O(V^2) per world).
+    The reference for :func:`home_lab.synth.traffic.leaders` (O(V^2) per world).
     Pair terms that no vehicle of the batch can need (no lane-change ghosts, nobody near a
     fork or a merge) are skipped; the result is the same.
 
@@ -120,131 +116,3 @@ def leaders_pairwise(st: SimState, tab: LaneTable) -> tuple[np.ndarray, np.ndarr
     len_lead = np.take_along_axis(st.veh_len, lead, -1)
     gap = np.where(has, gmin - (st.veh_len + len_lead) / 2, np.inf)
     return gap, v_lead, np.where(has, lead, -1)
-
-
-def _connectors(st: SimState, tab: LaneTable, ej: np.ndarray, inside: np.ndarray) -> np.ndarray:
-    """(B, V, S) junction connectors each vehicle may use (padding = ``tab.num_lanes``)."""
-    pad = tab.num_lanes
-    succ = tab.succ[st.lane]
-    succ = np.where(succ >= 0, succ, pad)
-    cand = np.where((st.next >= 0)[..., None], np.full_like(succ, pad), succ)
-    cand[..., 0] = np.where(st.next >= 0, st.next, cand[..., 0])
-    cand = np.where((ej >= 0)[..., None], cand, pad)
-    cand[..., 0] = np.where(inside >= 0, st.lane, cand[..., 0])
-    return cand
-
-
-def _conflicting(
-    tab: LaneTable,
-    conn: np.ndarray,
-    who: tuple[np.ndarray, np.ndarray],
-    others: np.ndarray,
-    rear_s: np.ndarray,
-    rem: np.ndarray | None = None,
-) -> np.ndarray:
-    """(n,) bool: vehicle ``(b[k], i[k])`` may take a connector that conflicts with one that
-    another vehicle of ``others`` in its world holds and has not yet cleared.
-
-    Only (vehicle, other) pairs of the same world are formed, so the cost follows the number
-    of such pairs, not n x V.
-
-    Args:
-        tab: lane table.
-        conn: (B, V, S) connectors per vehicle.
-        who: world and slot arrays (n,) of the vehicles in question.
-        others: (B, V) bool, the vehicles that count.
-        rear_s: (B, V) arc length of each vehicle's rear on its connector (-inf outside one).
-        rem: (B, V) distance to the stop line; if given, only others nearer their line (ties:
-            lower slot) count (new requests: the nearest goes first).
-    """
-    b, i = who
-    ob, oi = np.nonzero(others)  # sorted by world
-    counts = np.bincount(ob, minlength=conn.shape[0])
-    starts = np.cumsum(counts) - counts
-    per = counts[b]
-    q = np.repeat(np.arange(len(b)), per)  # pair -> vehicle in question
-    o = starts[b][q] + (np.arange(len(q)) - np.repeat(np.cumsum(per) - per, per))
-    jb, ji, qb, qi = ob[o], oi[o], b[q], i[q]
-    valid = ji != qi
-    if rem is not None:
-        rj, ri = rem[jb, ji], rem[qb, qi]
-        valid &= (rj < ri) | ((rj == ri) & (ji < qi))
-    clear_at = tab.conflict_s[conn[jb, ji][:, :, None], conn[qb, qi][:, None, :]]  # (P, S, S)
-    hit = valid & (clear_at > rear_s[jb, ji][:, None, None]).any((-1, -2))
-    return np.bincount(q[hit], minlength=len(b)) > 0
-
-
-def junction_wait(st: SimState, tab: LaneTable) -> np.ndarray:
-    """Update junction grants; return (B, V) bool: must hold at the stop line ahead.
-
-    A vehicle near a stop line requests the junction; it is granted when none of the
-    connectors it may take (all successors before its route decision, else the chosen one)
-    conflicts with a connector held by another vehicle (inside the junction, or granted and
-    approaching). Ties between new requests go to the one nearest its line. At stop-controlled
-    junctions a vehicle must first come to a stop at the line.
-    """
-    rem = tab.length[st.lane] - st.s
-    ej = np.where(st.active, tab.end_junction[st.lane], -1)
-    commit = np.minimum(st.v**2 / 6.0 + 6.0, REQUEST_M)
-    req = (ej >= 0) & (rem < commit) & (st.mode == 0)
-    if not req.any():
-        return req
-    ctrl = tab.junction_control[ej] & req
-    st.stopped |= ctrl & (rem < st.veh_len / 2 + 4.0) & (st.v < 1.0)  # (rolling) stop
-    inside = np.where(st.active, tab.inside_junction[st.lane], -1)
-    conn = _connectors(st, tab, ej, inside)
-    holds = (inside >= 0) | (st.granted & (ej >= 0))
-    rear = np.where(inside >= 0, st.s - st.veh_len / 2, -np.inf)
-    asking = req & ~st.granted & (~ctrl | st.stopped)
-    ab, ai = np.nonzero(asking)
-    if len(ab) == 0:
-        return req & ~st.granted
-    ok = ~_conflicting(tab, conn, (ab, ai), holds, rear)
-    cand = np.zeros_like(req)
-    cand[ab, ai] = ok
-    b, i = np.nonzero(cand)
-    if len(b):
-        beaten = _conflicting(tab, conn, (b, i), cand, rear, rem)
-        st.granted[b[~beaten], i[~beaten]] = True
-    return req & ~st.granted
-
-
-def lane_change_safe(
-    st: SimState, tab: LaneTable, target: np.ndarray, s_new: np.ndarray, asking: np.ndarray
-) -> np.ndarray:
-    """(B, V) bool: the gaps in ``target`` lane around ``s_new`` are acceptable.
-
-    Vehicles on the target lane, on its (unique) successor and on its (unique) predecessor
-    count, at their distance along that chain. Only the asking vehicles are checked (against
-    the vehicles of their own world).
-
-    Args:
-        st: state.
-        tab: lane table.
-        target: (B, V) target lanes (ignored where ``asking`` is False).
-        s_new: (B, V) arc length the vehicle would have on the target lane.
-        asking: (B, V) bool, vehicles that want to change.
-    """
-    b, i = np.nonzero(asking)
-    out = np.zeros_like(asking)
-    if len(b) == 0:
-        return out
-    occ, ghost = occupancy(st, tab)
-    oj, gj, sj = occ[b], ghost[b], st.s[b]  # (n, V): the others of each asking vehicle's world
-    tl, sn = target[b, i], s_new[b, i]
-    nxt, prv = tab.single_succ[tl], tab.single_pred[tl]
-    half = (st.veh_len[b] + st.veh_len[b, i][:, None]) / 2
-    vi, vj = st.v[b, i][:, None], st.v[b]
-    bad = np.zeros(oj.shape, bool)
-    chain = (
-        (tl, sj - sn[:, None]),
-        (nxt, sj + (tab.length[tl] - sn)[:, None]),
-        (prv, sj - (tab.length[np.maximum(prv, 0)] + sn)[:, None]),
-    )
-    for lanes, dg in chain:
-        li = np.where(lanes >= 0, lanes, _NONE_I)[:, None]
-        on = (oj == li) | (gj == li)
-        bad |= on & (dg >= 0) & (dg < half + np.maximum(6.0, 0.8 * vi + 2.0 * (vi - vj)))
-        bad |= on & (dg < 0) & (-dg < half + np.maximum(6.0, 1.2 * vj + 2.0 * (vj - vi)))
-    out[b, i] = ~bad.any(-1)
-    return out

@@ -53,6 +53,7 @@ class LaneTable:
         road_after_m: (L,) road length after each lane before a junction.
         fork_ahead_m: (L,) distance from lane start to the next fork (inf beyond 200 m).
         v_curve: (L,) curve speed limit, m/s.
+        v_curve_next: (L,) lowest curve speed among the successors, m/s (inf when none).
         city: (L,) city index; lane_offset: (C + 1,) first global lane of each city.
         lane_ids: (L,) vector-map lane ids.
     """
@@ -84,6 +85,7 @@ class LaneTable:
     road_after_m: np.ndarray
     fork_ahead_m: np.ndarray
     v_curve: np.ndarray
+    v_curve_next: np.ndarray
     city: np.ndarray
     lane_offset: np.ndarray
     lane_ids: np.ndarray
@@ -219,6 +221,7 @@ def build_lane_table(networks: list[RoadNetwork]) -> LaneTable:
                 break
             dist += length[cur]
             cur = single[cur]
+    v_curve = np.array([_curve_speed(p) for p in pts_list])
     return LaneTable(
         points=points,
         cum_s=cum_s,
@@ -254,7 +257,8 @@ def build_lane_table(networks: list[RoadNetwork]) -> LaneTable:
         highway=np.array([ln.highway for ln in lanes]),
         road_after_m=np.array([ln.road_after_m for ln in lanes]),
         fork_ahead_m=fork_ahead,
-        v_curve=np.array([_curve_speed(p) for p in pts_list]),
+        v_curve=v_curve,
+        v_curve_next=np.where(succ >= 0, v_curve[np.maximum(succ, 0)], np.inf).min(1),
         city=city,
         lane_offset=lane_off,
         lane_ids=np.array([ln.lane_id for ln in lanes], np.int64),

@@ -27,7 +27,7 @@ import h5py
 import numpy as np
 
 from home_lab.synth.lane_table import LaneTable
-from home_lab.synth.state import N_TAPE, SimState
+from home_lab.synth.state import SimState, draw_tape
 from home_lab.synth.traffic import step
 from home_lab.types import AV1_FUTURE_STEPS
 
@@ -63,7 +63,7 @@ def rollouts(
         num_rollouts
     )
     t = int(np.flatnonzero(live == target_slot)[0])
-    tape = rng.random((num_steps, num_rollouts, len(live), N_TAPE))
+    tape = draw_tape(rng, (num_steps, num_rollouts, len(live)))
     out = np.zeros((num_rollouts, num_steps, 2))
     for k in range(num_steps):
         step(st, tab, tape[k])

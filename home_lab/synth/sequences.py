@@ -21,8 +21,8 @@ from typing import Final
 import numpy as np
 
 from home_lab.synth.spawn import spawn_world
-from home_lab.synth.state import MODE_DRIVE, N_TAPE, SimState
-from home_lab.synth.traffic import poses, step
+from home_lab.synth.state import MODE_DRIVE, SimState, draw_tape
+from home_lab.synth.traffic import step, track_poses
 from home_lab.synth.world import GRID_CITY_SHARE, SynthWorld, sequence_id, sequence_rng
 from home_lab.types import AV1_FUTURE_STEPS, AV1_HISTORY_STEPS
 
@@ -80,24 +80,22 @@ class SequenceRecord:
 
 def _run(world: SynthWorld, st: SimState, tape: np.ndarray) -> dict[str, np.ndarray]:
     """Warm up and record ``st`` (B, V); returns (B, 50, V, ...) tracks and the t19 snapshot."""
-    b, v = st.shape
     tab = world.table
     for t in range(WARMUP_STEPS):
         step(st, tab, tape[t])
-    rec = {
-        k: np.zeros((b, NUM_STEPS, v) + e)
-        for k, e in (("xy", (2,)), ("heading", ()), ("v", ()), ("active", ()), ("mode", ()))
-    }
+    names = ("lane", "s", "d", "d_dot", "v", "active", "mode")
+    rec: dict[str, list[np.ndarray]] = {k: [] for k in names}
     snap = st
     for t in range(NUM_STEPS):
-        xy, heading = poses(st, tab)
-        rec["xy"][:, t], rec["heading"][:, t], rec["v"][:, t] = xy, heading, st.v
-        rec["active"][:, t], rec["mode"][:, t] = st.active, st.mode
+        for k in names:
+            rec[k].append(getattr(st, k).copy())
         if t == AV1_HISTORY_STEPS - 1:
             snap = st.copy()
         if t < NUM_STEPS - 1:
             step(st, tab, tape[WARMUP_STEPS + t])
-    return {**rec, "snapshot": snap}  # type: ignore[dict-item]
+    out = {k: np.stack(v, axis=1) for k, v in rec.items()}  # (B, 50, V)
+    out["xy"], out["heading"] = track_poses(tab, *(out[k] for k in names[:5]))
+    return {**out, "snapshot": snap}  # type: ignore[dict-item]
 
 
 def _pick(
@@ -189,7 +187,7 @@ def _try_worlds(
     ]
     st = SimState.stack([s for s, _ in spawned])
     steps = WARMUP_STEPS + NUM_STEPS
-    tape = np.stack([r.random((steps, MAX_VEHICLES, N_TAPE)) for r in rngs], axis=1)
+    tape = np.stack([draw_tape(r, (steps, MAX_VEHICLES)) for r in rngs], axis=1)
     rec = _run(world, st, tape)
     found = {}
     for w, (i, a) in enumerate(jobs):

@@ -11,9 +11,8 @@ from typing import Final
 import numpy as np
 
 from home_lab.synth.lane_table import LaneTable
-from home_lab.synth.leaders import leaders
 from home_lab.synth.state import SimState
-from home_lab.synth.traffic import decide
+from home_lab.synth.traffic import decide, leaders
 
 #: Radius around the world centre in which vehicles are placed, metres.
 SPAWN_RADIUS_M: Final = 110.0
@@ -67,20 +66,21 @@ def spawn_world(
     centre = centre[0]
     spacing = rng.uniform(22.0, 60.0)
     # distance of every lane of the city to the centre (min over its vertices), vectorised
-    dist = np.linalg.norm(tab.points - centre, axis=1)
-    lane_dist = np.minimum.reduceat(dist, tab.start)
-    near = road[lane_dist[road] <= SPAWN_RADIUS_M]
-    cand_lane, cand_s = [], []
-    for ln, length in zip(near.tolist(), tab.length[near].tolist(), strict=True):
-        s = float(rng.uniform(0.0, spacing))
-        while s < length - 1.0:
-            cand_lane.append(ln)
-            cand_s.append(s)
-            s += spacing * float(rng.uniform(0.6, 1.4))
+    p0, p1 = int(tab.start[lo]), int(tab.start[hi - 1] + tab.n_points[hi - 1])
+    dist2 = ((tab.points[p0:p1] - centre) ** 2).sum(axis=1)
+    lane_dist2 = np.minimum.reduceat(dist2, tab.start[lo:hi] - p0)
+    near = road[lane_dist2[road - lo] <= SPAWN_RADIUS_M**2]
+    # candidates every spacing x U(0.6, 1.4) along each nearby lane, from a random start
+    length = tab.length[near]
+    per_lane = int(np.ceil(length.max(initial=0.0) / (0.6 * spacing))) + 1
+    steps = spacing * rng.uniform(0.6, 1.4, (len(near), per_lane))
+    steps[:, 0] = rng.uniform(0.0, spacing, len(near))
+    offsets = np.cumsum(steps, axis=1)
+    fits = offsets < (length - 1.0)[:, None]
+    cl, cs = np.broadcast_to(near[:, None], fits.shape)[fits], offsets[fits]
     st = SimState.empty(1, max_vehicles)
-    if not cand_lane:
+    if len(cl) == 0:
         return st, centre
-    cl, cs = np.array(cand_lane), np.array(cand_s)
     xy, _ = tab.pose(cl, cs, np.zeros(len(cl)))
     d_centre = np.linalg.norm(xy - centre, axis=1)
     order = np.argsort(d_centre, kind="stable")

@@ -3,8 +3,9 @@
 A world is one sequence's traffic (or one oracle rollout of it). Each vehicle has a lane
 position ``(lane, s, d)``, a speed, its decision state (next lane once chosen, junction grant,
 pull-over mode) and its driver parameters, which stay fixed for the vehicle's life. All random
-choices are read from a per-step tape of uniforms (see :data:`TAPE_KINDS`), so a world's
-evolution depends on its own tape only, never on which other worlds share the batch.
+choices are read from a per-step tape of uniforms (see :data:`TAPE_KINDS` and
+:func:`draw_tape`), so a world's evolution depends on its own tape only, never on which other
+worlds share the batch.
 """
 
 from __future__ import annotations
@@ -27,6 +28,21 @@ TAPE_KINDS: Final = (
 )
 N_TAPE: Final = len(TAPE_KINDS)
 TAPE = {name: i for i, name in enumerate(TAPE_KINDS)}
+#: A tape entry is a 32-bit ticket ``k``, the uniform draw ``k * TICK`` in [0, 1).
+TICK: Final = 2.0**-32
+
+
+def draw_tape(rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarray:
+    """(*shape, N_TAPE) uint32 tickets from the generator's raw bits (5x faster than floats)."""
+    n = int(np.prod(shape)) * N_TAPE
+    raw = rng.bit_generator.random_raw((n + 1) // 2)
+    return raw.view(np.uint32)[:n].reshape(*shape, N_TAPE)
+
+
+def tape_from_uniforms(u: np.ndarray) -> np.ndarray:
+    """The tape of given uniforms in [0, 1) (..., N_TAPE), e.g. to script a scenario."""
+    return np.floor(np.asarray(u, np.float64) / TICK).astype(np.uint32)
+
 
 #: Modes of a vehicle.
 MODE_DRIVE: Final = 0

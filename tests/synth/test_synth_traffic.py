@@ -7,7 +7,7 @@ import pytest
 
 from home_lab.synth.interactions import DECISION_M
 from home_lab.synth.spawn import spawn_world
-from home_lab.synth.state import N_TAPE, SimState
+from home_lab.synth.state import N_TAPE, SimState, draw_tape, tape_from_uniforms
 from home_lab.synth.traffic import DT, poses, step
 from home_lab.synth.world import SynthWorld
 
@@ -24,7 +24,7 @@ def _simulate(world: SynthWorld, n_worlds: int, steps: int, seed: int) -> dict[s
         vals = (xy, heading, st.v, st.active, st.mode, st.lane)
         for k, val in zip(keys, vals, strict=True):
             out[k].append(np.array(val, copy=True))
-        step(st, world.table, rng.random(st.shape + (N_TAPE,)))
+        step(st, world.table, draw_tape(rng, st.shape))
     res = {k: np.stack(v, axis=1) for k, v in out.items()}  # (B, T, V, ...)
     res["veh_len"] = st.veh_len
     return res
@@ -112,7 +112,7 @@ def test_idm_free_road_and_stopped_leader(world: SynthWorld) -> None:
     tab = world.table
     lane = _straight_lane(world)
     st = _lone_vehicle(world, lane, 2.0, 6.0)
-    u = np.full((1, 2, N_TAPE), 0.999)  # no random events
+    u = tape_from_uniforms(np.full((1, 2, N_TAPE), 0.999))  # no random events
     step(st, tab, u)
     a_free = 1.5 * (1 - (6.0 / 12.0) ** 4)  # a_max (1 - (v / v0)^4), defaults of SimState.empty
     np.testing.assert_allclose(st.v[0, 0], 6.0 + a_free * DT, rtol=1e-9)
@@ -144,7 +144,7 @@ def test_route_chosen_at_the_fork_with_the_table_weights(world: SynthWorld) -> N
         rem = tab.length[st.lane[:, 0]] - st.s[:, 0]
         on_fork = st.lane[:, 0] == fork
         decided_early |= bool(((st.next[:, 0] >= 0) & on_fork & (rem > DECISION_M + 1.5)).any())
-        step(st, tab, rng.random((r, 2, N_TAPE)))
+        step(st, tab, draw_tape(rng, (r, 2)))
     assert not decided_early
     taken = st.lane[:, 0]
     succ = tab.succ[fork]
@@ -155,9 +155,9 @@ def test_route_chosen_at_the_fork_with_the_table_weights(world: SynthWorld) -> N
 
 
 def test_sorted_leaders_match_the_pairwise_reference(world: SynthWorld) -> None:
-    """The O(N log N) leader search agrees with comparing every pair of vehicles."""
+    """The compiled leader search agrees with comparing every pair of vehicles in numpy."""
     from home_lab.synth.interactions import leaders_pairwise
-    from home_lab.synth.leaders import leaders
+    from home_lab.synth.traffic import leaders
 
     rng = np.random.default_rng(3)
     st = SimState.stack([spawn_world(world.table, i % 2, rng, 24)[0] for i in range(32)])
@@ -170,7 +170,7 @@ def test_sorted_leaders_match_the_pairwise_reference(world: SynthWorld) -> None:
         n, same = n + a.sum(), same + eq.sum()
         # where they differ, the sorted search found a nearer vehicle (e.g. merging two lanes on)
         assert (g1[a] <= g2[a] + 0.5).all()
-        step(st, world.table, rng.random(st.shape + (N_TAPE,)))
+        step(st, world.table, draw_tape(rng, st.shape))
     assert same / n > 0.95
 
 
