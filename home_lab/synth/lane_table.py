@@ -12,12 +12,11 @@ from dataclasses import dataclass
 from typing import Final
 
 import numpy as np
+from numba import njit
 
 from home_lab.synth.roads import RoadNetwork
 from home_lab.types import TurnDirection
 
-#: Lane-key stride: global key = lane * KEY_STRIDE + s (lanes are far shorter than this).
-KEY_STRIDE: Final = 10_000.0
 #: Lateral acceleration allowed in curves, m/s^2 (sets each lane's curve speed).
 LATERAL_ACCEL: Final = 3.0
 #: Relative weight of going straight vs turning when choosing a successor.
@@ -31,7 +30,6 @@ class LaneTable:
     Attributes:
         points: (N, 2) vertices of all lanes, city metres.
         cum_s: (N,) arc length of each vertex from its lane's start.
-        key: (N,) sorted search key ``lane * KEY_STRIDE + cum_s``.
         seg_dir: (N, 2) unit direction of the segment starting at each vertex.
         start: (L,) index of each lane's first vertex.
         n_points: (L,) vertices per lane.
@@ -60,7 +58,6 @@ class LaneTable:
 
     points: np.ndarray
     cum_s: np.ndarray
-    key: np.ndarray
     seg_dir: np.ndarray
     start: np.ndarray
     n_points: np.ndarray
@@ -100,12 +97,31 @@ class LaneTable:
         Returns:
             xy: (..., 2) city metres; direction: (..., 2) unit lane direction.
         """
-        k = np.searchsorted(self.key, lane * KEY_STRIDE + s, side="right") - 1
-        k = np.clip(k, self.start[lane], self.start[lane] + self.n_points[lane] - 2)
-        u = self.seg_dir[k]
-        t = (s - self.cum_s[k])[..., None]
-        normal = np.stack([-u[..., 1], u[..., 0]], axis=-1)
-        return self.points[k] + t * u + d[..., None] * normal, u
+        lane, s, d = np.broadcast_arrays(lane, s, d)
+        xy, u = np.empty(lane.shape + (2,)), np.empty(lane.shape + (2,))
+        flat = (np.ravel(x) for x in (lane.astype(np.int64), s.astype(np.float64), d))
+        _pose(self.points, self.cum_s, self.seg_dir, self.start, self.n_points, *flat,
+              xy.reshape(-1, 2), u.reshape(-1, 2))  # type: ignore[call-arg]  # fmt: skip
+        return xy, u
+
+
+@njit(cache=True)
+def _pose(points, cum_s, seg_dir, start, n_points, lane, s, d, xy, u):  # type: ignore[no-untyped-def]
+    """Per position: the lane segment holding ``s`` (binary search), then offset by ``d``."""
+    for n in range(lane.shape[0]):
+        ln = lane[n]
+        lo, hi = start[ln], start[ln] + n_points[ln] - 2  # the lane's segments
+        while lo < hi:  # last segment starting at or before s (the first one if none)
+            mid = (lo + hi + 1) // 2
+            if cum_s[mid] <= s[n]:
+                lo = mid
+            else:
+                hi = mid - 1
+        t = s[n] - cum_s[lo]
+        ux, uy = seg_dir[lo, 0], seg_dir[lo, 1]
+        xy[n, 0] = points[lo, 0] + t * ux - d[n] * uy
+        xy[n, 1] = points[lo, 1] + t * uy + d[n] * ux
+        u[n, 0], u[n, 1] = ux, uy
 
 
 def _curve_speed(points: np.ndarray) -> float:
@@ -210,7 +226,6 @@ def build_lane_table(networks: list[RoadNetwork]) -> LaneTable:
         dd = np.diff(p, axis=0)
         dd = dd / np.linalg.norm(dd, axis=1, keepdims=True)
         dirs.append(np.concatenate([dd, dd[-1:]], axis=0))
-    lane_of_pt = np.repeat(np.arange(L), n_pts)
     length = np.array([float(x.sum()) for x in seg])
     fork_ahead = np.full(L, np.inf)
     for g in range(L):
@@ -225,7 +240,6 @@ def build_lane_table(networks: list[RoadNetwork]) -> LaneTable:
     return LaneTable(
         points=points,
         cum_s=cum_s,
-        key=lane_of_pt * KEY_STRIDE + cum_s,
         seg_dir=np.concatenate(dirs, axis=0),
         start=start,
         n_points=n_pts,

@@ -1,8 +1,8 @@
 """5 s sequences: simulate batches of worlds, pick the AV and the target, write CSVs.
 
 A world is spawned around a random point, warmed up for :data:`WARMUP_STEPS` (3 s) so that
-car following settles, then recorded for 50 steps at 10 Hz (20 observed + 30 future). Half
-the worlds are centred on a fork (see :mod:`home_lab.synth.spawn`). The AV is a moving
+car following settles, then recorded for 50 steps at 10 Hz (20 observed + 30 future). Most
+worlds are centred on a fork (see :mod:`home_lab.synth.spawn`). The AV is a moving
 vehicle near the world centre; other tracks are written only while within
 :data:`SENSOR_RANGE_M` of the AV, so they enter and leave like real ones. The target (AGENT) is
 chosen as in Argoverse: a moving vehicle observed over the whole window, preferring ones with a

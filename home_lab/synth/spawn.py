@@ -9,6 +9,7 @@ from __future__ import annotations
 from typing import Final
 
 import numpy as np
+from numba import njit
 
 from home_lab.synth.lane_table import LaneTable
 from home_lab.synth.state import SimState
@@ -16,8 +17,9 @@ from home_lab.synth.traffic import decide, leaders
 
 #: Radius around the world centre in which vehicles are placed, metres.
 SPAWN_RADIUS_M: Final = 110.0
-#: Share of worlds centred on a fork (junction approach, roundabout exit, off-ramp).
-FORK_CENTRE_SHARE: Final = 0.5
+#: Share of worlds centred on a fork (junction approach, roundabout exit, off-ramp): like
+#: Argoverse, which mined its sequences for junctions and turns, most scenes are at one.
+FORK_CENTRE_SHARE: Final = 0.8
 #: Minimum centre distance between spawned vehicles, metres.
 SPAWN_MIN_DIST_M: Final = 9.0
 
@@ -84,17 +86,9 @@ def spawn_world(
     xy, _ = tab.pose(cl, cs, np.zeros(len(cl)))
     d_centre = np.linalg.norm(xy - centre, axis=1)
     order = np.argsort(d_centre, kind="stable")
-    close = np.linalg.norm(xy[:, None] - xy[None], axis=-1) < SPAWN_MIN_DIST_M  # (n, n)
-    taken = np.zeros(len(cl), bool)
-    keep: list[int] = []
-    for i in order.tolist():
-        if len(keep) == max_vehicles or d_centre[i] > SPAWN_RADIUS_M:
-            break
-        if not (close[i] & taken).any():
-            keep.append(i)
-            taken[i] = True
-    n = len(keep)
-    k = np.array(keep, np.int64)
+    k = np.empty(max_vehicles, np.int64)
+    k = k[: _spread(xy, order, d_centre, k)]
+    n = len(k)
     params = _driver_params(rng, n, tab.highway[cl[k]])
     st.active[0, :n] = True
     st.lane[0, :n] = cl[k]
@@ -107,6 +101,26 @@ def spawn_world(
     st.v[0, :n] = np.where(near_line, 0.0, v_init)  # queued at the junction, no grant yet
     _settle(st, tab, rng)
     return st, centre
+
+
+@njit(cache=True)
+def _spread(xy, order, d_centre, keep):  # type: ignore[no-untyped-def]
+    """Greedily keep candidates nearest the centre first, none within SPAWN_MIN_DIST_M of a kept
+    one, up to ``len(keep)`` and within SPAWN_RADIUS_M; returns how many (indices in keep)."""
+    n = 0
+    for i in order:
+        if n == len(keep) or d_centre[i] > SPAWN_RADIUS_M:
+            break
+        free = True
+        for m in range(n):
+            dx, dy = xy[i, 0] - xy[keep[m], 0], xy[i, 1] - xy[keep[m], 1]
+            if dx * dx + dy * dy < SPAWN_MIN_DIST_M**2:
+                free = False
+                break
+        if free:
+            keep[n] = i
+            n += 1
+    return n
 
 
 def _settle(st: SimState, tab: LaneTable, rng: np.random.Generator) -> None:

@@ -85,19 +85,21 @@ _U_LC_TRIGGER, _U_LC_SIDE = TAPE["lc_trigger"], TAPE["lc_side"]
 _U_SPEED_TRIGGER, _U_SPEED_VALUE = TAPE["speed_trigger"], TAPE["speed_value"]
 _U_OFF_TRIGGER, _U_OFF_KIND = TAPE["off_trigger"], TAPE["off_kind"]
 #: The state as the kernels see it: the arrays of :class:`SimState` under the same names.
-KernelState = namedtuple("KernelState", [f.name for f in fields(SimState)])  # type: ignore[misc]
+_STATE_FIELDS: Final = tuple(f.name for f in fields(SimState))
+KernelState = namedtuple("KernelState", _STATE_FIELDS)  # type: ignore[misc]
 
 
 #: The lane table as the kernels see it: the arrays of :class:`LaneTable` under the same names.
-KernelTable = namedtuple("KernelTable", [f.name for f in fields(LaneTable)])  # type: ignore[misc]
+_TABLE_FIELDS: Final = tuple(f.name for f in fields(LaneTable))
+KernelTable = namedtuple("KernelTable", _TABLE_FIELDS)  # type: ignore[misc]
 
 
 def kernel_table(tab: LaneTable) -> tuple[np.ndarray, ...]:
-    return KernelTable(*(getattr(tab, f.name) for f in fields(LaneTable)))
+    return KernelTable(*(getattr(tab, name) for name in _TABLE_FIELDS))
 
 
 def _state(st: SimState) -> tuple[np.ndarray, ...]:
-    return KernelState(*(getattr(st, f.name) for f in fields(SimState)))
+    return KernelState(*(getattr(st, name) for name in _STATE_FIELDS))
 
 
 # ---------------------------------------------------------------------------- kernels

@@ -32,7 +32,7 @@ def _simulate(world: SynthWorld, n_worlds: int, steps: int, seed: int) -> dict[s
 
 @pytest.fixture(scope="module")
 def traffic(world: SynthWorld) -> dict[str, np.ndarray]:
-    res = _simulate(world, n_worlds=48, steps=130, seed=7)
+    res = _simulate(world, n_worlds=96, steps=130, seed=7)
     return {k: (v[:, 30:] if v.ndim >= 3 else v) for k, v in res.items()}  # skip the warm-up
 
 
