@@ -14,7 +14,7 @@ Rows, each measured in this run on this machine:
 sensitive to other load on a shared machine than the wall rate; the work is split into
 independent chunks, so N idle cores give about N times that.
 
-    python -m bench.bench_synth [--n 400] [--oracle-n 64] [--rollouts 256] [--workers 2]
+    python -m bench.bench_synth [--n 1000] [--oracle-n 96] [--rollouts 256] [--workers 2]
 """
 
 from __future__ import annotations
@@ -77,8 +77,8 @@ def _peak_memory(out: Path, n: int, workers: int) -> dict[str, float]:
 def main() -> None:
     """Run the benchmark and print a table."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--n", type=int, default=400, help="sequences without oracle")
-    ap.add_argument("--oracle-n", type=int, default=64, help="sequences with oracle")
+    ap.add_argument("--n", type=int, default=1000, help="sequences without oracle")
+    ap.add_argument("--oracle-n", type=int, default=96, help="sequences with oracle")
     ap.add_argument("--rollouts", type=int, default=256)
     ap.add_argument("--workers", type=int, default=2)
     args = ap.parse_args()

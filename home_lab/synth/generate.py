@@ -70,7 +70,7 @@ def run_chunk(
 ) -> ChunkResult:
     """Simulate, write the CSVs of, and (optionally) roll out one chunk of sequences."""
     world = _get_world(seed)
-    records = simulate_batch(world, split, indices, batch_worlds=len(indices))
+    records = simulate_batch(world, split, indices)
     steps = AV1_HISTORY_STEPS if split == "test" else NUM_STEPS
     meta, oracle = [], []
     for rec in records:

@@ -6,8 +6,9 @@ worlds are centred on a fork (see :mod:`home_lab.synth.spawn`). The AV is a movi
 vehicle near the world centre; other tracks are written only while within
 :data:`SENSOR_RANGE_M` of the AV, so they enter and leave like real ones. The target (AGENT) is
 chosen as in Argoverse: a moving vehicle observed over the whole window, preferring ones with a
-route decision within reach at the last observed step (an "interesting" one); a world whose
-target has none is discarded with probability :data:`REJECT_PLAIN` (in its first attempts).
+route decision within reach at the last observed step and free to go on to it (not held at a
+junction): an "interesting" one. A world whose target is not is discarded with probability
+:data:`REJECT_PLAIN` (in its first attempts).
 The preference looks only at the state at the last observed step, never at what the future
 then draws.
 """
@@ -32,8 +33,8 @@ SENSOR_RANGE_M: Final = 70.0
 MAX_VEHICLES: Final = 24
 OBS_NOISE_M: Final = 0.02
 MAX_ATTEMPTS: Final = 64
-#: Probability of discarding a world whose target has no route decision within reach (the
-#: decision is judged from the state at the last observed step, not from the future).
+#: Probability of discarding a world whose target has no route decision within reach that it
+#: is free to go on to (judged from the state at the last observed step, not from the future).
 REJECT_PLAIN: Final = 0.5
 #: Attempts that may be discarded that way (later ones only need a valid target).
 REJECT_ATTEMPTS: Final = 4
@@ -112,7 +113,8 @@ def _pick(
     visibility only, never from the random choices the future draws. Interesting vehicles
     (a route decision ahead within reach) are kept for the target: the AV is the moving
     vehicle nearest the world centre among the others when there are any. A world whose
-    target has no decision ahead is discarded with probability ``reject_plain``.
+    target has no decision ahead that it is free to go on to is discarded with probability
+    ``reject_plain``.
     """
     active = rec["active"][w] > 0
     xy = rec["xy"][w]
@@ -124,7 +126,8 @@ def _pick(
     soon = (to_fork < 1.5 * v + 5.0) & (snap.next[w] < 0) & (v > 3.0)  # decides in the future
     free = snap.granted[w] | (tab.end_junction[lane] < 0)  # not held at a junction now
     fork = to_fork < 3.0 * v + 15.0
-    score = 1.0 + 3.0 * (soon & free) + 1.0 * soon + 1.0 * fork + 0.5 * rng.random(len(v))
+    interesting = soon & free
+    score = 1.0 + 3.0 * interesting + 1.0 * soon + 1.0 * fork + 0.5 * rng.random(len(v))
     moving = np.linalg.norm(xy[-1] - xy[0], axis=-1) > 4.0
     av_ok = active.all(axis=0) & moving
     if not av_ok.any():
@@ -139,40 +142,28 @@ def _pick(
     if not ok.any():
         return None
     target = int(np.argmax(np.where(ok, score, -np.inf)))
-    if not soon[target] and rng.random() < reject_plain:
+    if not interesting[target] and rng.random() < reject_plain:
         return None  # keep more worlds whose target decides its route within the window
     return av, target, visible
 
 
-def simulate_batch(
-    world: SynthWorld, split: str, indices: list[int], batch_worlds: int = 32
-) -> list[SequenceRecord]:
+def simulate_batch(world: SynthWorld, split: str, indices: list[int]) -> list[SequenceRecord]:
     """Generate sequences ``indices`` of ``split`` (each from its own seed; order-free).
 
     Sequence ``i`` is the first of its attempts 0, 1, ... (each a world from its own seed)
-    that yields a valid target. When few sequences are left, several of their attempts are
-    simulated in one batch of about ``batch_worlds`` worlds and the first success is kept, so
-    the result is the same as trying them one after the other.
+    that yields a valid target. Every round simulates the next attempt of each sequence still
+    pending as one batch, so the result is the same as trying them one after the other.
     """
     done: dict[int, SequenceRecord] = {}
-    next_attempt = dict.fromkeys(indices, 0)
-    while len(done) < len(indices):
-        pending = [i for i in indices if i not in done]
-        if any(next_attempt[i] >= MAX_ATTEMPTS for i in pending):
-            raise RuntimeError(f"no valid target after {MAX_ATTEMPTS} worlds for {split} {pending}")
-        per = min(8, max(1, batch_worlds // len(pending)))  # attempts per sequence this round
-        jobs = [
-            (i, a)
-            for i in pending
-            for a in range(next_attempt[i], min(next_attempt[i] + per, MAX_ATTEMPTS))
-        ]
+    for attempt in range(MAX_ATTEMPTS):
+        jobs = [(i, attempt) for i in indices if i not in done]
+        if not jobs:
+            break
         found = _try_worlds(world, split, jobs)
-        for i in pending:
-            tried = [a for j, a in jobs if j == i]
-            ok = [a for a in tried if (i, a) in found]
-            if ok:
-                done[i] = found[(i, min(ok))]
-            next_attempt[i] = max(tried) + 1
+        done.update({i: rec for (i, _), rec in found.items()})
+    missing = [i for i in indices if i not in done]
+    if missing:
+        raise RuntimeError(f"no valid target after {MAX_ATTEMPTS} worlds for {split} {missing}")
     return [done[i] for i in indices]
 
 
