@@ -208,3 +208,20 @@ def test_lane_changes_and_stops_at_controlled_junctions(
         window = v[w, max(0, t - 60) : t + 1, k]  # the last 6 s on the approach
         if t >= 60 and active[w, t - 60, k]:  # approached within the recording
             assert window.min() < 1.0, (w, t, k)
+
+
+def test_tape_tickets_are_uniform_and_reproducible() -> None:
+    """Tape tickets scaled by TICK are U[0, 1) draws (KS test), the same for the same seed."""
+    from scipy.stats import kstest
+
+    from home_lab.synth.state import TICK
+
+    tape = draw_tape(np.random.default_rng(11), (30, 64, 5))
+    assert tape.shape == (30, 64, 5, N_TAPE) and tape.dtype == np.uint32
+    u = tape.ravel() * TICK
+    assert kstest(u, "uniform").pvalue > 1e-3
+    for k in range(N_TAPE):  # every purpose gets its own uniform stream
+        assert abs(tape[..., k].mean() * TICK - 0.5) < 0.02
+    np.testing.assert_array_equal(tape, draw_tape(np.random.default_rng(11), (30, 64, 5)))
+    scripted = np.array([0.0, 0.25, 0.999, 0.5])
+    np.testing.assert_allclose(tape_from_uniforms(scripted) * TICK, scripted, atol=TICK)
