@@ -28,7 +28,7 @@ import numpy as np
 
 from home_lab.synth.lane_table import LaneTable
 from home_lab.synth.state import SimState, draw_tape
-from home_lab.synth.traffic import step
+from home_lab.synth.traffic import run
 from home_lab.types import AV1_FUTURE_STEPS
 
 ORACLE_FORMAT: Final = "home_lab.synth.oracle/1"
@@ -63,12 +63,9 @@ def rollouts(
         num_rollouts
     )
     t = int(np.flatnonzero(live == target_slot)[0])
-    tape = draw_tape(rng, (num_steps, num_rollouts, len(live)))
-    out = np.zeros((num_rollouts, num_steps, 2))
-    for k in range(num_steps):
-        step(st, tab, tape[k])
-        out[:, k], _ = tab.pose(st.lane[:, t], st.s[:, t], st.d[:, t])
-    return out
+    rec = run(st, tab, draw_tape(rng, (num_steps, num_rollouts, len(live))))
+    xy, _ = tab.pose(*(rec[k][1:, :, t].T for k in ("lane", "s", "d")))
+    return xy
 
 
 class OracleWriter:

@@ -23,7 +23,7 @@ import numpy as np
 
 from home_lab.synth.spawn import spawn_world
 from home_lab.synth.state import MODE_DRIVE, SimState, draw_tape
-from home_lab.synth.traffic import step, track_poses
+from home_lab.synth.traffic import RECORDED, run, track_poses
 from home_lab.synth.world import GRID_CITY_SHARE, SynthWorld, sequence_id, sequence_rng
 from home_lab.types import AV1_FUTURE_STEPS, AV1_HISTORY_STEPS
 
@@ -81,21 +81,13 @@ class SequenceRecord:
 
 def _run(world: SynthWorld, st: SimState, tape: np.ndarray) -> dict[str, np.ndarray]:
     """Warm up and record ``st`` (B, V); returns (B, 50, V, ...) tracks and the t19 snapshot."""
-    tab = world.table
-    for t in range(WARMUP_STEPS):
-        step(st, tab, tape[t])
-    names = ("lane", "s", "d", "d_dot", "v", "active", "mode")
-    rec: dict[str, list[np.ndarray]] = {k: [] for k in names}
-    snap = st
-    for t in range(NUM_STEPS):
-        for k in names:
-            rec[k].append(getattr(st, k).copy())
-        if t == AV1_HISTORY_STEPS - 1:
-            snap = st.copy()
-        if t < NUM_STEPS - 1:
-            step(st, tab, tape[WARMUP_STEPS + t])
-    out = {k: np.stack(v, axis=1) for k, v in rec.items()}  # (B, 50, V)
-    out["xy"], out["heading"] = track_poses(tab, *(out[k] for k in names[:5]))
+    tab, w, t19 = world.table, WARMUP_STEPS, AV1_HISTORY_STEPS - 1
+    run(st, tab, tape[:w])
+    observed = run(st, tab, tape[w : w + t19])  # t = 0 .. 19
+    snap = st.copy()
+    future = run(st, tab, tape[w + t19 : w + NUM_STEPS - 1])  # t = 19 .. 49
+    out = {k: np.concatenate([observed[k], future[k][1:]]).swapaxes(0, 1) for k in observed}
+    out["xy"], out["heading"] = track_poses(tab, *(out[k] for k in RECORDED[:5]))
     return {**out, "snapshot": snap}  # type: ignore[dict-item]
 
 

@@ -80,6 +80,8 @@ PULL_DECEL: Final = 1.5
 #: Largest lateral acceleration of lane changes and pull-overs, m/s^2.
 LAT_ACCEL: Final = 0.6
 
+#: State fields that :func:`run` records at every step (all a track needs, see :func:`poses`).
+RECORDED: Final = ("lane", "s", "d", "d_dot", "v", "active", "mode")
 _U_ROUTE, _U_ROUTE2 = TAPE["route"], TAPE["route2"]
 _U_LC_TRIGGER, _U_LC_SIDE = TAPE["lc_trigger"], TAPE["lc_side"]
 _U_SPEED_TRIGGER, _U_SPEED_VALUE = TAPE["speed_trigger"], TAPE["speed_value"]
@@ -482,6 +484,26 @@ def _step(t, st, u, work):  # type: ignore[no-untyped-def]
 
 
 @_kernel
+def _record(st, rec, k):  # type: ignore[no-untyped-def]
+    """Copy the RECORDED fields of the state into row ``k`` of ``rec``."""
+    lane, s, d, d_dot, v, active, mode = rec
+    n_b, n_v = st.lane.shape
+    for b in range(n_b):
+        for i in range(n_v):
+            lane[k, b, i], s[k, b, i], d[k, b, i] = st.lane[b, i], st.s[b, i], st.d[b, i]
+            d_dot[k, b, i], v[k, b, i] = st.d_dot[b, i], st.v[b, i]
+            active[k, b, i], mode[k, b, i] = st.active[b, i], st.mode[b, i]
+
+
+@_kernel
+def _run(t, st, tape, work, rec):  # type: ignore[no-untyped-def]
+    for k in range(tape.shape[0]):
+        _record(st, rec, k)
+        _step(t, st, tape[k], work)
+    _record(st, rec, tape.shape[0])
+
+
+@_kernel
 def _leaders_all(t, st, work):  # type: ignore[no-untyped-def]
     e_lane, e_coord, e_slot, gap, v_lead, lead = work[:6]
     for b in range(st.lane.shape[0]):
@@ -505,18 +527,29 @@ def _scratch(st: SimState, tab: LaneTable) -> tuple[np.ndarray, ...]:
 # ---------------------------------------------------------------------------- entry points
 
 
-def step(st: SimState, tab: LaneTable, u: np.ndarray) -> None:
-    """Advance every world by one 0.1 s step (in place).
+def run(st: SimState, tab: LaneTable, tape: np.ndarray) -> dict[str, np.ndarray]:
+    """Advance every world by ``len(tape)`` steps of 0.1 s (in place), in one kernel call.
 
     Args:
         st: (B, V) state.
         tab: lane table.
-        u: (B, V, N_TAPE) uint32 tape of this step (:func:`~home_lab.synth.state.draw_tape`).
+        tape: (T, B, V, N_TAPE) uint32 tape (:func:`~home_lab.synth.state.draw_tape`).
+
+    Returns:
+        The :data:`RECORDED` fields of the states before the first step and after each one,
+        as (T + 1, B, V) arrays.
     """
-    if u.dtype != np.uint32 or u.shape != st.shape + (len(TAPE),):
-        want = st.shape + (len(TAPE),)
-        raise TypeError(f"step: the tape must be uint32 {want}, got {u.dtype} {u.shape}")
-    _step(kernel_table(tab), _state(st), np.ascontiguousarray(u), _scratch(st, tab))
+    want = (len(tape),) + st.shape + (len(TAPE),)
+    if tape.dtype != np.uint32 or tape.shape != want:
+        raise TypeError(f"run: the tape must be uint32 {want}, got {tape.dtype} {tape.shape}")
+    rec = tuple(np.empty((len(tape) + 1,) + st.shape, getattr(st, name).dtype) for name in RECORDED)
+    _run(kernel_table(tab), _state(st), np.ascontiguousarray(tape), _scratch(st, tab), rec)
+    return dict(zip(RECORDED, rec, strict=True))
+
+
+def step(st: SimState, tab: LaneTable, u: np.ndarray) -> None:
+    """Advance every world by one 0.1 s step (in place); ``u``: (B, V, N_TAPE) uint32 tape."""
+    run(st, tab, u[None])
 
 
 def decide(st: SimState, tab: LaneTable, u: np.ndarray) -> None:
