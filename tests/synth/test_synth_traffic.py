@@ -2,6 +2,11 @@
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -225,3 +230,26 @@ def test_tape_tickets_are_uniform_and_reproducible() -> None:
     np.testing.assert_array_equal(tape, draw_tape(np.random.default_rng(11), (30, 64, 5)))
     scripted = np.array([0.0, 0.25, 0.999, 0.5])
     np.testing.assert_allclose(tape_from_uniforms(scripted) * TICK, scripted, atol=TICK)
+
+
+_IN_BOUNDS_SCRIPT = """
+from home_lab.synth.oracle import rollouts
+from home_lab.synth.sequences import simulate_batch
+from home_lab.synth.world import build_world, oracle_rng
+w = build_world(0)
+recs = simulate_batch(w, "val", list(range(12)))
+for r in recs[:4]:
+    rollouts(w.table, r.snapshot, int(r.slots[1]), oracle_rng(0, "val", r.index), 32)
+print("in bounds")
+"""
+
+
+@pytest.mark.slow
+def test_kernels_stay_in_bounds(tmp_path: Path) -> None:
+    """The compiled simulator, recompiled with numba's bounds checks, indexes no array out of
+    range while spawning, simulating and rolling out worlds (an error there would otherwise
+    corrupt memory silently)."""
+    env = {**os.environ, "NUMBA_BOUNDSCHECK": "1", "NUMBA_CACHE_DIR": str(tmp_path)}
+    res = subprocess.run([sys.executable, "-c", _IN_BOUNDS_SCRIPT], env=env,
+                         capture_output=True, text=True, timeout=600)  # fmt: skip
+    assert res.returncode == 0 and "in bounds" in res.stdout, res.stderr[-3000:]
