@@ -13,6 +13,7 @@ Public API:
   minFDE_k (also with the project's MR sampler), the multimodality report.
 
 Modules: ``roads`` / ``cities`` (road network), ``map_writer`` (Argoverse 1 map files),
-``lane_table`` (flat arrays), ``state`` / ``traffic`` / ``interactions`` / ``leaders`` /
-``spawn`` (the vectorised simulator), ``sequences``, ``generate``, ``oracle``, ``oracle_eval``.
+``lane_table`` (flat arrays), ``state`` / ``traffic`` (the simulator step, compiled with
+numba) / ``interactions`` (zones and a numpy reference) / ``spawn``, ``sequences``,
+``generate``, ``oracle``, ``oracle_eval``.
 """
