@@ -16,6 +16,7 @@ from typing import Any, Protocol
 from home_lab.data.argoverse1 import discover_split, load_maps, read_sequence
 from home_lab.data.argoverse1_map import Argoverse1Map
 from home_lab.data.errors import DataError
+from home_lab.synth import GENERATOR_VERSION
 from home_lab.types import AV1_HISTORY_STEPS, AV2_HISTORY_STEPS, DEFAULT_LANE_WIDTH_M, Scene
 
 
@@ -143,7 +144,8 @@ class SynthSource(Argoverse1Source):
 
     The world is generated into a temporary folder and renamed to ``root`` when complete,
     with its generation options in ``root/world.json``; a ``root`` made with other options
-    is an error rather than silently reused.
+    is an error rather than silently reused, and so is one made by another version of the
+    generator (:data:`home_lab.synth.GENERATOR_VERSION`).
 
     Args:
         root: folder of the generated world (``map_files/``, ``train/``, ``val/``, ...).
@@ -169,6 +171,7 @@ class SynthSource(Argoverse1Source):
     ) -> None:
         super().__init__(root, Path(root) / "map_files", num_history, lane_width_m)
         self.world = {
+            "generator": GENERATOR_VERSION,
             "n_train": n_train,
             "n_val": n_val,
             "n_test": n_test,

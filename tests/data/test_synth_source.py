@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import pytest
 
 from home_lab.data.errors import DataError
 from home_lab.data.sources import SynthSource
+from home_lab.synth import GENERATOR_VERSION
 
 
 def test_generated_on_first_use_then_reused(tmp_path: Path) -> None:
@@ -24,6 +26,11 @@ def test_generated_on_first_use_then_reused(tmp_path: Path) -> None:
     other = SynthSource(root, n_train=3, n_val=2, n_test=1, seed=2, oracle_rollouts=4, workers=1)
     with pytest.raises(DataError, match="seed"):
         other.discover("train")
+    marker = root / "world.json"  # a world from an older generator is not reused either
+    old = json.loads(marker.read_text()) | {"generator": GENERATOR_VERSION - 1}
+    marker.write_text(json.dumps(old))
+    with pytest.raises(DataError, match="generator"):
+        src.discover("train")
 
 
 def test_refuses_a_folder_that_is_not_a_world(tmp_path: Path) -> None:
