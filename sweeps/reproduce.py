@@ -124,7 +124,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             ok &= step(f"evaluate-{sweep}-{job.name}", ["home_lab.evaluate", f"ckpt_path={ckpt}",
                        "sampler=all", f"hydra.run.dir={work / 'evaluate' / f'{sweep}-{job.name}'}",
                        *completion], logs, a.dry_run)  # fmt: skip
-    ok &= step("report", ["home_lab.report", f"runs={work}", f"out={a.out}"], logs, a.dry_run)
+    runs = work.relative_to(REPO) if work.is_relative_to(REPO) else work  # as the report says
+    ok &= step("report", ["home_lab.report", f"runs={runs}", f"out={a.out}"], logs, a.dry_run)
     print(f"report: {a.out / 'README.md'}" + ("" if ok else " (some steps failed: see above)"))
     return 0 if ok else 1
 
