@@ -23,7 +23,7 @@ import numpy as np
 
 from home_lab.synth.spawn import spawn_world
 from home_lab.synth.state import MODE_DRIVE, SimState, draw_tape
-from home_lab.synth.traffic import RECORDED, run, track_poses
+from home_lab.synth.traffic import run, track_poses
 from home_lab.synth.world import GRID_CITY_SHARE, SynthWorld, sequence_id, sequence_rng
 from home_lab.types import AV1_FUTURE_STEPS, AV1_HISTORY_STEPS
 
@@ -87,7 +87,9 @@ def _run(world: SynthWorld, st: SimState, tape: np.ndarray) -> dict[str, np.ndar
     snap = st.copy()
     future = run(st, tab, tape[w + t19 : w + NUM_STEPS - 1])  # t = 19 .. 49
     out = {k: np.concatenate([observed[k], future[k][1:]]).swapaxes(0, 1) for k in observed}
-    out["xy"], out["heading"] = track_poses(tab, *(out[k] for k in RECORDED[:5]))
+    out["xy"], out["heading"] = track_poses(
+        tab, out["lane"], out["s"], out["d"], out["d_dot"], out["v"]
+    )
     return {**out, "snapshot": snap}  # type: ignore[dict-item]
 
 
@@ -103,7 +105,8 @@ def _pick(
 
     Both are chosen from the state at the last observed step and the observation window's
     visibility only, never from the random choices the future draws. Interesting vehicles
-    (a route decision ahead within reach) are kept for the target: the AV is the moving
+    (a route decision ahead within reach that they are free to go on to) are kept for the
+    target: the AV is the moving
     vehicle nearest the world centre among the others when there are any. A world whose
     target has no decision ahead that it is free to go on to is discarded with probability
     ``reject_plain``.

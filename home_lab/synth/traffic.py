@@ -86,13 +86,11 @@ _U_ROUTE, _U_ROUTE2 = TAPE["route"], TAPE["route2"]
 _U_LC_TRIGGER, _U_LC_SIDE = TAPE["lc_trigger"], TAPE["lc_side"]
 _U_SPEED_TRIGGER, _U_SPEED_VALUE = TAPE["speed_trigger"], TAPE["speed_value"]
 _U_OFF_TRIGGER, _U_OFF_KIND = TAPE["off_trigger"], TAPE["off_kind"]
-#: The state as the kernels see it: the arrays of :class:`SimState` under the same names.
 _STATE_FIELDS: Final = tuple(f.name for f in fields(SimState))
+#: The state as the kernels see it: the arrays of :class:`SimState` under the same names.
 KernelState = namedtuple("KernelState", _STATE_FIELDS)  # type: ignore[misc]
-
-
-#: The lane table as the kernels see it: the arrays of :class:`LaneTable` under the same names.
 _TABLE_FIELDS: Final = tuple(f.name for f in fields(LaneTable))
+#: The lane table as the kernels see it: the arrays of :class:`LaneTable` under the same names.
 KernelTable = namedtuple("KernelTable", _TABLE_FIELDS)  # type: ignore[misc]
 
 
