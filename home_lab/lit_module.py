@@ -34,7 +34,7 @@ from home_lab.models.baseline import ConstantVelocityForecaster
 from home_lab.models.completion import TrajectoryCompletion
 from home_lab.models.heads import HeadOutput
 from home_lab.models.home import HomeModel
-from home_lab.raster.geometry import Grid
+from home_lab.geometry import Grid
 from home_lab.samplers import Sampler, endpoint_probabilities
 from home_lab.types import Batch
 

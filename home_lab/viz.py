@@ -35,7 +35,7 @@ from home_lab.raster.channels import (  # noqa: E402
     ChannelLayout,
     heading_to_rgb,
 )
-from home_lab.raster.geometry import Grid  # noqa: E402
+from home_lab.geometry import Grid  # noqa: E402
 from home_lab.raster.rasterizer import Rasterizer  # noqa: E402
 from home_lab.types import AgentSample  # noqa: E402
 

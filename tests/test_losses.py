@@ -7,7 +7,7 @@ import pytest
 import torch
 
 from home_lab.losses import completion_loss, focal_loss, gaussian_target, regression_losses
-from home_lab.raster.geometry import PAPER_OUTPUT_GRID, Grid
+from home_lab.geometry import PAPER_OUTPUT_GRID, Grid
 
 
 def _numpy_focal(prob: np.ndarray, y: np.ndarray) -> float:

@@ -29,7 +29,7 @@ import numpy as np
 from home_lab.data.argoverse2_lanes import midpoint_centerlines, polyline_bboxes
 from home_lab.data.errors import DataError
 from home_lab.data.lanes import LaneIndex
-from home_lab.raster.geometry import Grid
+from home_lab.geometry import Grid
 from home_lab.types import LocalMap, Polylines, TurnDirection
 
 #: Lane types of the Argoverse 2 map.

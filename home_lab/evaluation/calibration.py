@@ -19,7 +19,7 @@ from typing import Final
 import numpy as np
 import torch
 
-from home_lab.raster.geometry import Grid
+from home_lab.geometry import Grid
 
 #: Floor on the pixel mass in the NLL (outside the grid / zero pixels).
 MIN_MASS: Final = 1e-9

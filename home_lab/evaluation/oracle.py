@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from home_lab.raster.geometry import Grid
+from home_lab.geometry import Grid
 from home_lab.synth.oracle_eval import endpoint_heatmap, to_target_frame
 from home_lab.types import Batch
 

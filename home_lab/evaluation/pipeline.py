@@ -24,7 +24,7 @@ from home_lab.evaluation.setup import (
     train_run_of,
 )
 from home_lab.evaluation.submission import to_city, write_argoverse1, write_argoverse2
-from home_lab.raster.geometry import Grid
+from home_lab.geometry import Grid
 from home_lab.synth.oracle import load_oracle
 from home_lab.train import write_json
 from home_lab.version import code_version

@@ -26,7 +26,7 @@ from home_lab.models.heads import HeadOutput
 from home_lab.models.history import AgentEncoder
 from home_lab.models.interaction import TargetAttention
 from home_lab.models.layers import scaled
-from home_lab.raster.geometry import Grid
+from home_lab.geometry import Grid
 
 BackboneFactory = Callable[[int], RasterBackbone]
 HeadFactory = Callable[[int, int], nn.Module]

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from home_lab.raster.geometry import Grid, to_cv_fixed_point
+from home_lab.geometry import Grid, to_cv_fixed_point
 from home_lab.types import DEFAULT_LANE_WIDTH_M, AgentSample, AgentType, LocalMap, Polylines
 
 _MASK_RESOLUTION_M = 0.5

@@ -28,7 +28,7 @@ from home_lab.raster.draw import (
     draw_drivable,
     draw_polylines,
 )
-from home_lab.raster.geometry import Grid, to_cv_fixed_planes
+from home_lab.geometry import Grid, to_cv_fixed_planes
 from home_lab.types import AgentSample
 
 

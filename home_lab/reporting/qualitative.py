@@ -25,7 +25,7 @@ from omegaconf import DictConfig, OmegaConf  # noqa: E402
 from home_lab.data.dataset import CachedSampleDataset, collate  # noqa: E402
 from home_lab.lit_module import HomeLitModule  # noqa: E402
 from home_lab.raster.channels import ChannelLayout  # noqa: E402
-from home_lab.raster.geometry import Grid  # noqa: E402
+from home_lab.geometry import Grid  # noqa: E402
 from home_lab.types import AgentSample, Batch  # noqa: E402
 from home_lab.viz import composite  # noqa: E402
 

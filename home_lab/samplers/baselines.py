@@ -21,7 +21,7 @@ import math
 
 import torch
 
-from home_lab.raster.geometry import Grid
+from home_lab.geometry import Grid
 from home_lab.samplers.windows import (
     centre_distance,
     disk_half_heights,

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import torch
 
-from home_lab.raster.geometry import Grid
+from home_lab.geometry import Grid
 from home_lab.samplers.mr import mr_sample
 from home_lab.samplers.windows import (
     COINCIDENT_M,

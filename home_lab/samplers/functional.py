@@ -2,7 +2,7 @@
 
 Grid convention: every function takes ``heatmap`` (B, H, W) with ``H == W`` and its pixel
 side ``resolution_m``, and reads it on the centred grid ``Grid(H, resolution_m)`` of
-:mod:`home_lab.raster.geometry` (the paper's output: ``PAPER_OUTPUT_GRID``, 288 px at
+:mod:`home_lab.geometry` (the paper's output: ``PAPER_OUTPUT_GRID``, 288 px at
 0.5 m). Endpoints are (B, K, 2) metres in the target frame (x forward, y left).
 
 * :func:`mr_sample`: the paper's MR sampler (Algorithm 1), exact and incremental;

@@ -26,7 +26,7 @@ import math
 import torch
 import torch.nn.functional as F
 
-from home_lab.raster.geometry import Grid
+from home_lab.geometry import Grid
 from home_lab.samplers.windows import (
     centre_distance,
     disk_half_heights,

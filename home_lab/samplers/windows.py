@@ -1,7 +1,7 @@
 """Shared pieces of the samplers: input checks, disks, window gather/scatter.
 
 Every sampler takes a heatmap ``(B, H, W)`` with ``H == W`` and its pixel side
-``resolution_m``; the heatmap's grid is the centred :class:`~home_lab.raster.geometry.Grid`
+``resolution_m``; the heatmap's grid is the centred :class:`~home_lab.geometry.Grid`
 ``Grid(H, resolution_m)`` (the target at the centre of pixel ``(H // 2, H // 2)``), and every
 metres <-> pixels conversion goes through that grid (or ``grid.upsampled(s)`` for the
 upsampled MR map). Nothing here knows another pixel convention.
@@ -13,7 +13,7 @@ import math
 
 import torch
 
-from home_lab.raster.geometry import Grid
+from home_lab.geometry import Grid
 
 #: Distance (m) below which a pixel centre counts as lying exactly on an endpoint.
 COINCIDENT_M: float = 1e-6

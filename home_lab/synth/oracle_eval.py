@@ -19,7 +19,7 @@ import torch
 from scipy.cluster.hierarchy import fcluster, linkage
 from scipy.ndimage import gaussian_filter
 
-from home_lab.raster.geometry import PAPER_OUTPUT_GRID, Grid
+from home_lab.geometry import PAPER_OUTPUT_GRID, Grid
 from home_lab.types import AV1_HISTORY_STEPS, rotation_matrix
 
 MISS_THRESHOLD_M: Final = 2.0

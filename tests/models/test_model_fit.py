@@ -6,7 +6,7 @@ import pytest
 import torch
 
 from home_lab.losses import focal_loss, gaussian_target, regression_losses
-from home_lab.raster.geometry import Grid
+from home_lab.geometry import Grid
 
 
 @pytest.mark.parametrize("head", ["heatmap", "scalar_bottleneck", "regression"])

@@ -10,7 +10,7 @@ import torch
 from home_lab.models.backbone import PaperCNN, ResidualCoordNet
 from home_lab.models.heads import HeatmapHead
 from home_lab.models.home import HomeModel
-from home_lab.raster.geometry import PAPER_OUTPUT_GRID
+from home_lab.geometry import PAPER_OUTPUT_GRID
 
 HEADS = ["heatmap", "scalar_bottleneck", "regression"]
 BACKBONES = ["paper_cnn", "resnet"]

@@ -18,7 +18,7 @@ from home_lab.raster.draw import (
     draw_drivable,
     draw_polylines,
 )
-from home_lab.raster.geometry import (
+from home_lab.geometry import (
     Grid,
     pixels_to_mask_affine,
     to_cv_fixed_point,

@@ -10,7 +10,7 @@ from hydra.utils import instantiate
 from omegaconf import OmegaConf
 
 from home_lab.raster.channels import PAPER_LAYOUT, ChannelLayout, heading_to_rgb
-from home_lab.raster.geometry import Grid
+from home_lab.geometry import Grid
 from home_lab.raster.rasterizer import Rasterizer
 from home_lab.types import AgentSample, AgentType, LocalMap, Polylines
 

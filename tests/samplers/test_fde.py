@@ -6,7 +6,7 @@ import numpy as np
 import torch
 from sampler_maps import gaussian_mixture, pixel_centres
 
-from home_lab.raster.geometry import Grid
+from home_lab.geometry import Grid
 from home_lab.samplers import endpoint_probabilities, fde_sample, fde_trace, mr_sample
 from home_lab.samplers.fde import fde_step
 

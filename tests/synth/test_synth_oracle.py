@@ -8,7 +8,7 @@ import h5py
 import numpy as np
 import pytest
 
-from home_lab.raster.geometry import Grid
+from home_lab.geometry import Grid
 from home_lab.synth.oracle import OracleWriter, load_oracle, rollouts
 from home_lab.synth.oracle_eval import (
     count_modes,
