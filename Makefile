@@ -47,8 +47,8 @@ bench: setup
 demo: setup
 	$(PY) -m home_lab.demo
 
-# Every table and figure of the paper: sweeps -> evaluation -> reports/ (demo scale: synthetic
-# world, 2 CPU cores, under an hour). make reproduce SCALE=paper DATA=argoverse1 ROOT=/data/av1
+# Every table and figure of the paper: sweeps -> evaluation -> reports/ (SCALE = the preset:
+# demo, about 20 min on 2 CPU cores; medium, hours). make reproduce SCALE=paper DATA=argoverse1 ROOT=/data/av1
 SCALE ?= demo
 DATA  ?= synth
 ROOT  ?=
@@ -56,7 +56,7 @@ reproduce: setup
 	$(PY) sweeps/reproduce.py --scale $(SCALE) --data $(DATA) $(if $(ROOT),--root $(ROOT))
 
 report: setup
-	$(PY) -m home_lab.report
+	$(PY) -m home_lab.report qualitative_scene=tests/fixtures/av2_sample/0a1e6f0a-1817-4a98-b02e-db8c9327d151
 
 clean:
 	rm -rf outputs multirun runs data_cache .pytest_cache

@@ -14,7 +14,6 @@ from torch.utils.data import DataLoader
 from home_lab.data.dataset import Augmentation, CachedSampleDataset, collate
 from home_lab.data.preprocess import SampleOptions, preprocess_split
 from home_lab.data.sources import SynthSource
-from home_lab.losses import focal_loss, gaussian_target
 from home_lab.models.backbone import PaperCNN
 from home_lab.models.heads import HeatmapHead
 from home_lab.models.home import HomeModel
@@ -47,19 +46,16 @@ class PipelineBench:
             input_size=112,
             range_layers=1,
             width_mult=0.25,
+            resolution_m=1.0,
         ).train()
         self.opt = torch.optim.Adam(self.model.parameters(), lr=1e-3)
-        self.grid = self.model.output_grid(1.0)
 
     def close(self) -> None:
         """Delete the generated world and its cache."""
         shutil.rmtree(self.tmp, ignore_errors=True)
 
     def step(self, b: Batch) -> None:
-        out = self.model(b.raster, b.history, b.agent_mask)
-        assert out.heatmap_logits is not None
-        target = gaussian_target(b.future[:, -1], self.grid)
-        loss = focal_loss(out.heatmap_logits, target, b.has_future)
+        loss, _ = self.model.loss(b)
         self.opt.zero_grad(set_to_none=True)
         loss.backward()
         self.opt.step()

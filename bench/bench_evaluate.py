@@ -2,7 +2,7 @@
 
 One :meth:`Evaluator.step` per batch = the network forward + sampling at K = 6 and K_max = 10
 + completion + heatmap-mass probabilities + metrics (+ calibration and NLL). The network is
-the real HOME model of each preset (``model=home_cpu raster=cpu``: 144 px heatmap at 1 m;
+the real HOME model of each preset (``preset=demo``: 144 px heatmap at 1 m;
 ``model=home raster=paper``: 288 px at 0.5 m) with random weights; since an untrained network
 gives flat heatmaps (the samplers' worst case, not what a trained model gives), its heatmap is
 replaced *after* the full forward pass by seeded model-like maps (1-6 elongated Gaussian
@@ -32,7 +32,7 @@ from home_lab.samplers import AllSamplers, MRSampler
 from home_lab.types import Batch
 
 CONF = Path(__file__).parents[1] / "conf"
-PRESETS = {"demo": ["model=home_cpu", "raster=cpu"], "paper": ["model=home", "raster=paper"]}
+PRESETS = {"demo": ["preset=demo"], "paper": ["preset=paper"]}
 
 
 def model_like_maps(n: int, size: int, res: float, seed: int) -> torch.Tensor:
@@ -76,20 +76,21 @@ def make_batch(b: int, channels: int, size: int, seed: int, t_f: int = 30) -> Ba
 def build(preset: str) -> Any:
     with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
         cfg = compose("config", overrides=[*PRESETS[preset], "work_dir=.", "run_dir=."])
-    return instantiate(cfg.module).eval(), cfg
+    return instantiate(cfg.model).eval(), cfg
 
 
 def with_model_like_heatmaps(module: Any, seed: int) -> None:
     """Run the real forward, then hand back model-like maps of the same size."""
-    real = module.forward
+    net = module.net
+    real = net.forward
 
-    def forward(batch: Batch) -> HeadOutput:
-        out = real(batch)
+    def forward(raster: torch.Tensor, history: torch.Tensor, mask: torch.Tensor) -> HeadOutput:
+        out = real(raster, history, mask)
         B, _, H, W = out.heatmap_logits.shape
-        maps = model_like_maps(B, H, module.output_resolution_m, seed)
+        maps = model_like_maps(B, H, net.resolution_m, seed)
         return HeadOutput(heatmap_logits=torch.logit(maps)[:, None])
 
-    module.forward = forward
+    net.forward = forward
 
 
 def timed(ev: Evaluator, batches: list[Batch], repeats: int) -> tuple[float, float]:
@@ -109,7 +110,7 @@ def run_preset(preset: str, args: argparse.Namespace) -> list[tuple[str, float, 
     module, cfg = build(preset)
     with_model_like_heatmaps(module, seed=0)
     res = float(cfg.raster.resolution_m)
-    size, ch = int(cfg.raster.size_px), int(cfg.model.in_channels)
+    size, ch = int(cfg.raster.size_px), int(cfg.model.net.in_channels)
     batches = [make_batch(args.batch_size, ch, size, i) for i in range(args.batches)]
     comp = Completion(None, 30)
     rows = []

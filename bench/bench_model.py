@@ -30,15 +30,15 @@ from functools import partial
 import torch
 from torch import nn
 
+from home_lab.geometry import Grid
 from home_lab.losses import focal_loss, gaussian_target
 from home_lab.models.backbone import PaperCNN
 from home_lab.models.heads import HeatmapHead
 from home_lab.models.home import HomeModel
-from home_lab.geometry import Grid
 
 PRESETS = {  # name: (raster channels, input px, resolution m, width_mult, range layers)
     "paper": (45, 224, 0.5, 1.0, 2),  # model=home + raster=paper
-    "cpu": (25, 112, 1.0, 0.25, 1),  # model=home_cpu + raster=cpu
+    "cpu": (25, 112, 1.0, 0.25, 1),  # preset=demo (raster=cpu)
 }
 
 

@@ -44,6 +44,7 @@ def _scenes() -> dict[str, AgentSample]:
     scenes: dict[str, AgentSample] = {}
     try:
         from home_lab.data.argoverse2 import load_scenario
+
         from home_lab.data.sample import build_sample
     except ImportError:
         load_scenario = None

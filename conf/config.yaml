@@ -1,61 +1,38 @@
-# Top-level HOME-lab config; entry points compose it. One override level:
-# defaults <- experiment <- command line. Defaults: synthetic world, CPU-sized model.
+# Top-level HOME-lab config (python -m home_lab.train). Each group file is one object:
+#   data      the LightningDataModule (its source, sample options, rasterizer: ${raster})
+#   raster    the Rasterizer (input size, resolution, history channels)
+#   model     the LightningModule, its network nested under `net` (home | completion |
+#             constant_velocity); model=home takes its encoder and output head from
+#   backbone  / head (heatmap | scalar_bottleneck | regression)
+#   sampler   heatmap -> K endpoints (mr | fde | nms | kmeans | all)
+#   trainer / logger / callbacks   Lightning's
+# Scale and stage are separate choices: preset=demo|medium|paper (sizes of the world, the
+# network and the schedule, in `preset.*`), experiment=<stage> (e.g. completion); debug=fast
+# shrinks any run for tests. One override level: defaults <- preset <- experiment <- debug <-
+# command line.
 #   python -m home_lab.train head=heatmap
-#   python -m home_lab.train experiment=paper data=argoverse1 data.root=/data/av1 trainer=gpu
+#   python -m home_lab.train preset=paper data=argoverse1 data.root=/data/av1 trainer=gpu
 defaults:
-  - _self_                 # first: the groups and the experiment below override these values
+  - _self_
   - data: synth
   - raster: cpu
+  - model: home
   - backbone: paper_cnn
   - head: heatmap
-  - model: home_cpu
   - sampler: mr
   - trainer: cpu
   - logger: csv
   - callbacks: default
+  - preset: demo
   - experiment: null
+  - debug: null
 
 task_name: train
 seed: 0
 work_dir: ${hydra:runtime.cwd}
 run_dir: ${hydra:runtime.output_dir}
 ckpt_path: null            # resume: continues epoch, optimiser and scheduler state exactly
-channels_last: false       # trainer=gpu sets it
-
-datamodule:
-  _target_: home_lab.data.datamodule.HomeDataModule
-  source: ${data.source}
-  cache_root: ${data.cache_root}
-  sample_options: ${data.sample_options}
-  max_agents: ${data.max_agents}
-  num_future: ${data.num_future}
-  batch_size: 32
-  num_workers: 2
-  preprocess_workers: ${data.preprocess.workers}
-  shard_size: ${data.preprocess.shard_size}
-  on_error: ${data.preprocess.on_error}
-  augmentation:
-    _target_: home_lab.data.dataset.Augmentation
-    rotation_p: 0.5
-    max_rotation_rad: 0.7853981633974483   # pi / 4
-
-module:
-  _target_: home_lab.lit_module.HomeLitModule
-  _convert_: all           # plain lists in checkpoints (torch.load weights_only)
-  model: ${model}
-  sampler: ${sampler}
-  output_resolution_m: ${raster.resolution_m}
-  channels_last: ${channels_last}
-  val_ks: [1, 6]
-  optimizer:
-    _target_: torch.optim.Adam
-    _partial_: true
-    lr: 1.0e-3
-  scheduler:
-    _target_: torch.optim.lr_scheduler.MultiStepLR
-    _partial_: true
-    milestones: [3, 6, 9, 13]
-    gamma: 0.5
+channels_last: false       # channels-last memory format for the network and its rasters
 
 hydra:
   run:

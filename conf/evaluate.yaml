@@ -2,10 +2,9 @@
 #   python -m home_lab.evaluate ckpt_path=RUN/checkpoints/last.ckpt sampler=all
 #   python -m home_lab.evaluate ckpt_path=... completion_ckpt=COMPLETION_RUN/checkpoints/last.ckpt
 #   python -m home_lab.evaluate ckpt_path=... split=test submission.format=argoverse1
-# It composes the training config (same groups: data=, raster=, model=, head=, sampler=, ...);
+# It composes the training config (same groups: data=, raster=, model=, head=, preset=, ...);
 # the training run's config.yaml next to the checkpoint, when present, supplies the data,
-# raster, model, backbone and head sections (train_config: auto), except those set on the
-# command line. Writes <run dir>/metrics.json (and calibration.png, predictions.npz,
+# raster and model sections (train_config: auto), except those set on the command line. Writes <run dir>/metrics.json (and calibration.png, predictions.npz,
 # submission files when asked).
 defaults:
   - config
@@ -35,9 +34,6 @@ evaluation:
 submission:
   format: null                # null | argoverse1 (h5) | argoverse2 (parquet)
   sampler: mr                 # which sampler label's forecasts go into it (e.g. fde_L4)
-
-datamodule:
-  augmentation: null          # never augment what is evaluated
 
 hydra:
   run:

@@ -6,9 +6,9 @@ Heatmap (paper, eq. 1), averaged over the P pixels of each heatmap::
     f = log(Yhat_p)                    where Y_p = 1
         (1 - Y_p)^4 log(1 - Yhat_p)    elsewhere
 
-with Y a Gaussian of sigma = 4 px (peak 1) at the ground-truth endpoint. It is evaluated from
-the logits z (``log Yhat = logsigmoid(z)``, ``log(1 - Yhat) = logsigmoid(-z)``) so that
-saturated outputs give finite losses and gradients.
+with Y a Gaussian of sigma = 2 m (the paper's 4 px at 0.5 m/px; peak 1) at the ground-truth
+endpoint. It is evaluated from the logits z (``log Yhat = logsigmoid(z)``,
+``log(1 - Yhat) = logsigmoid(-z)``) so that saturated outputs give finite losses and gradients.
 """
 
 from __future__ import annotations
@@ -27,8 +27,8 @@ def _weighted_mean(per_sample: torch.Tensor, weight: torch.Tensor | None) -> tor
     return (per_sample * w).sum() / w.sum().clamp(min=1.0)
 
 
-def gaussian_target(endpoints_m: torch.Tensor, grid: Grid, sigma_px: float = 4.0) -> torch.Tensor:
-    """Heatmap targets: a Gaussian of ``sigma_px`` pixels at each endpoint, peak exactly 1.
+def gaussian_target(endpoints_m: torch.Tensor, grid: Grid, sigma_m: float = 2.0) -> torch.Tensor:
+    """Heatmap targets: a Gaussian of ``sigma_m`` metres at each endpoint, peak exactly 1.
 
     The Gaussian is centred on the centre of the pixel that contains the endpoint (as
     ``Grid.pixel_index``), so that pixel holds exactly 1 and is the loss's positive pixel.
@@ -36,13 +36,15 @@ def gaussian_target(endpoints_m: torch.Tensor, grid: Grid, sigma_px: float = 4.0
     Args:
         endpoints_m: (B, 2) ground-truth final positions, metres in the target frame.
         grid: the heatmap's grid (``PAPER_OUTPUT_GRID`` in the paper preset).
-        sigma_px: standard deviation in pixels (4 in the paper).
+        sigma_m: standard deviation in metres (the paper's 4 px at 0.5 m/px: 2 m); in
+            pixels it is ``sigma_m / grid.resolution_m``.
 
     Returns:
         (B, H, W) float32 target with H = W = ``grid.size_px``.
     """
-    if sigma_px <= 0:
-        raise ValueError(f"sigma_px must be positive, got {sigma_px}")
+    if sigma_m <= 0:
+        raise ValueError(f"sigma_m must be positive, got {sigma_m}")
+    sigma_px = sigma_m / grid.resolution_m
     centre = torch.floor(grid.to_pixels_t(endpoints_m.double()) + 0.5)  # (B, 2) (col, row)
     idx = torch.arange(grid.size_px, device=endpoints_m.device, dtype=torch.float64)
     dc = (idx[None, :] - centre[:, 0:1]) ** 2  # (B, W)

@@ -33,21 +33,21 @@ def summary_table(summaries: list[Summary]) -> Table:
 @hydra.main(version_base="1.3", config_path="../conf", config_name="preprocess")
 def main(cfg: DictConfig) -> None:
     console = Console(stderr=True)
-    source = instantiate(cfg.data.source)
-    opts = instantiate(cfg.data.sample_options)
-    pp = cfg.data.preprocess
+    data = cfg.data
+    source = instantiate(data.source)
+    opts = instantiate(data.sample_options)
     summaries = [
         preprocess_split(
             source,
             split,
-            cfg.data.cache_root,
+            data.cache_root,
             opts,
-            pp.shard_size,
-            pp.workers,
-            pp.on_error,
+            data.shard_size,
+            data.preprocess_workers,
+            data.on_error,
             console,
         )
-        for split in pp.splits
+        for split in cfg.splits
     ]
     console.print(summary_table(summaries))
     for s in summaries:

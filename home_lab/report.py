@@ -1,66 +1,93 @@
-"""Write the report: ``python -m home_lab.report [runs=multirun,runs] [out=reports]``.
+r"""Write the report: ``python -m home_lab.report [key=value ...]`` (``conf/report.yaml``).
 
-Options (``key=value``):
+Examples (``--help`` lists the options)::
 
-* ``runs``: comma-separated folders holding run directories (default ``multirun,runs``);
-* ``out``: report folder (default ``reports``);
-* ``qualitative``: ``true`` (default) or ``false``, draw the qualitative panels;
-* ``scenes``: comma-separated validation scene indices of those panels (default ``0,1,2``).
+    python -m home_lab.report                    # = runs=[multirun,runs] out=reports
+    python -m home_lab.report runs=[multirun,runs] out=reports qualitative=false
+    python -m home_lab.report runs=multirun out=reports scenes=[0,1] \
+        qualitative_scene=tests/fixtures/av2_sample/0a1e6f0a-1817-4a98-b02e-db8c9327d151
 
 Builds ``out/table2_output.tex``, ``out/table3_sampling.tex``, ``out/table1.tex`` (the paper's
 layout, then the paper's values), ``out/fig_*.png`` and ``out/README.md`` from the runs'
-``metrics.json`` files (see :mod:`home_lab.reporting`).
+``metrics.json`` files (:func:`home_lab.reporting.build.build_report`).
 """
 
 from __future__ import annotations
 
-import sys
-from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
+
+import hydra
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import MISSING, DictConfig, OmegaConf
+from omegaconf.errors import OmegaConfBaseException
 
 from home_lab.reporting.build import Report, build_report
 
-OPTIONS = ("runs", "out", "qualitative", "scenes")
+#: The configs (absolute: Hydra reads a relative config_path as a package when ``main`` is
+#: called in-process instead of as ``python -m``).
+CONFIGS = Path(__file__).resolve().parents[1] / "conf"
 
 
-def parse_args(argv: Sequence[str]) -> dict[str, str]:
-    """``key=value`` arguments -> dict; unknown keys raise a ValueError naming the choices."""
-    args = {"runs": "multirun,runs", "out": "reports", "qualitative": "true", "scenes": "0,1,2"}
-    for arg in argv:
-        key, sep, value = arg.partition("=")
-        if not sep or key not in OPTIONS:
-            raise ValueError(
-                f"home_lab.report: expected key=value with key in {OPTIONS}, got {arg!r}"
-            )
-        args[key] = value
-    if args["qualitative"].lower() not in ("true", "false"):
-        raise ValueError(
-            f"home_lab.report: qualitative must be true or false, got {args['qualitative']!r}"
-        )
-    return args
+@dataclass
+class ReportOptions:
+    """The types of ``conf/report.yaml`` (its values are the defaults)."""
+
+    runs: list[str] = MISSING
+    out: str = MISSING
+    qualitative: bool = MISSING
+    scenes: list[int] = MISSING
+    qualitative_scene: str | None = MISSING
 
 
-def main(argv: Sequence[str] | None = None) -> Report:
-    argv = list(sys.argv[1:] if argv is None else argv)
-    args = parse_args(argv)
-    roots = [Path(p) for p in args["runs"].strip("[]").split(",") if p]
+def options(cfg: DictConfig) -> ReportOptions:
+    """``cfg`` checked against :class:`ReportOptions` (one run folder or scene index may be
+    given without brackets); a wrong type or unknown key raises a ValueError naming the key."""
+    raw: Any = OmegaConf.to_container(cfg, resolve=True)
+    for key in ("runs", "scenes"):
+        if key in raw and not isinstance(raw[key], list):
+            raw[key] = [raw[key]]
     try:
-        scenes = [int(s) for s in args["scenes"].strip("[]").split(",") if s]
-    except ValueError as exc:
+        opts = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(ReportOptions), raw))
+    except OmegaConfBaseException as exc:
+        raise ValueError(f"home_lab.report: bad option: {exc}") from exc
+    assert isinstance(opts, ReportOptions)
+    if opts.qualitative_scene is not None and not Path(opts.qualitative_scene).is_dir():
         raise ValueError(
-            f"home_lab.report: scenes must be integers, got {args['scenes']!r}"
-        ) from exc
-    report = build_report(
-        roots,
-        Path(args["out"]),
-        with_qualitative=args["qualitative"].lower() == "true",
-        scenes=scenes,
-        report_cmd=" ".join(["python -m home_lab.report", *argv]),
+            f"home_lab.report: qualitative_scene must be an Argoverse 2 scenario folder, "
+            f"got {opts.qualitative_scene!r} (not a folder)"
+        )
+    return opts
+
+
+def report(opts: ReportOptions, command: str = "python -m home_lab.report") -> Report:
+    """Build the report ``opts`` asks for and print what was written.
+
+    Args:
+        opts: the options.
+        command: the command recorded in the README.
+    """
+    result = build_report(
+        [Path(p) for p in opts.runs],
+        Path(opts.out),
+        with_qualitative=opts.qualitative,
+        scenes=opts.scenes,
+        report_cmd=command,
+        qualitative_scene=None if opts.qualitative_scene is None else Path(opts.qualitative_scene),
     )
-    print(f"wrote {report.readme} and {len(report.tables)} tables from {len(report.records)} runs")
-    for fig in report.figures:
+    n_runs, n_tables = len(result.records), len(result.tables)
+    print(f"wrote {result.readme} and {n_tables} tables from {n_runs} runs")
+    for fig in result.figures:
         print(f"  {fig.name}: {fig.path or 'missing: ' + str(fig.note)}")
-    return report
+    return result
+
+
+@hydra.main(version_base="1.3", config_path=str(CONFIGS), config_name="report")
+def main(cfg: DictConfig) -> None:
+    """Entry point: the report of ``conf/report.yaml`` with the command-line overrides."""
+    overrides = list(HydraConfig.get().overrides.task)
+    report(options(cfg), " ".join(["python -m home_lab.report", *overrides]))
 
 
 if __name__ == "__main__":

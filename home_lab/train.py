@@ -1,15 +1,14 @@
 """Train a HOME-lab model: ``python -m home_lab.train [group=option ...] [key=value ...]``.
 
-Composes ``conf/config.yaml``, instantiates the datamodule, the LightningModule (with its
-model, sampler, optimiser and scheduler), callbacks, loggers and trainer, fits, and writes in
-the run directory: ``config.yaml`` (resolved), ``checkpoints/`` (best by val MR_6 and last),
-logs, and ``metrics.json`` (validation metrics of the best checkpoint).
+Composes ``conf/config.yaml``, instantiates the groups (``data``: the DataModule, ``model``:
+the LightningModule with its network, sampler, optimiser and scheduler, callbacks, loggers,
+trainer), fits, and writes in the run directory: ``config.yaml`` (resolved),
+``checkpoints/`` (best by val MR_6 and last), logs, and ``metrics.json`` (validation metrics
+of the best checkpoint, and the model's ``kind``).
 """
 
 from __future__ import annotations
 
-import json
-import os
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -20,18 +19,13 @@ from hydra.core.hydra_config import HydraConfig
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
-
-def write_json(path: Path, obj: Any) -> None:
-    """Write JSON atomically (temporary name, then rename)."""
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(obj, indent=2, sort_keys=True))
-    os.replace(tmp, path)
+from home_lab.io import write_json, write_text
 
 
 def build(cfg: DictConfig) -> tuple[L.LightningDataModule, L.LightningModule, L.Trainer]:
-    """Instantiate datamodule, module and trainer from a composed config."""
-    datamodule = instantiate(cfg.datamodule, rasterizer=instantiate(cfg.raster))
-    module = instantiate(cfg.module)
+    """Instantiate the DataModule, the LightningModule and the trainer of a composed config."""
+    datamodule = instantiate(cfg.data)
+    module = instantiate(cfg.model)
     callbacks = [instantiate(c) for c in (cfg.get("callbacks") or {}).values()]
     loggers = [instantiate(c) for c in (cfg.get("logger") or {}).values()]
     trainer = instantiate(cfg.trainer, callbacks=callbacks, logger=loggers or False)
@@ -54,13 +48,16 @@ def train(cfg: DictConfig, overrides: list[str] | None = None) -> dict[str, Any]
     run_dir.mkdir(parents=True, exist_ok=True)
     datamodule, module, trainer = build(cfg)
     if trainer.is_global_zero:
-        (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
+        write_text(run_dir / "config.yaml", OmegaConf.to_yaml(cfg, resolve=True))
     trainable = any(p.requires_grad for p in module.parameters())
     if trainable:
         trainer.fit(module, datamodule=datamodule, ckpt_path=cfg.ckpt_path)
     best = getattr(trainer.checkpoint_callback, "best_model_path", "") if trainable else ""
     results = trainer.validate(module, datamodule=datamodule, ckpt_path=best or None)
     out = {
+        "kind": "train",
+        "model": module.kind,
+        "data": str(cfg.data.name),
         "val": scalar_metrics(results[0]) if results else {},
         "best_checkpoint": best,
         "epochs": trainer.current_epoch,

@@ -26,6 +26,10 @@ AV2_FUTURE_STEPS: Final = 60
 #: Default half lane width used to derive boundaries where a map has none (Argoverse 1).
 DEFAULT_LANE_WIDTH_M: Final = 3.8
 
+# A forecast misses when its best endpoint is farther than this from the truth (Argoverse 1
+# and 2 alike; strict: exactly 2 m is a hit).
+MISS_THRESHOLD_M: Final = 2.0
+
 
 class AgentType(IntEnum):
     """Role / kind of an agent, stored as int8 in samples."""
@@ -278,3 +282,8 @@ class Batch:
 
     def __len__(self) -> int:
         return self.raster.shape[0]
+
+    @property
+    def labelled(self) -> torch.Tensor:
+        """(B,) bool: samples whose endpoint is known (a future, valid at its last step)."""
+        return self.has_future.bool() & self.future_valid[:, -1].bool()

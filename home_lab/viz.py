@@ -1,133 +1,84 @@
-"""Pictures of HOME-lab inputs: ``python -m home_lab.viz raster ...``.
+r"""Pictures of HOME-lab inputs: ``python -m home_lab.viz [what=raster] [key=value ...]``.
 
-Examples (from the repository root)::
+Examples (from the repository root; options in ``conf/viz.yaml``, ``--help`` lists them)::
 
-    python -m home_lab.viz raster --out reports/raster_synthetic.png          # built-in scene
-    python -m home_lab.viz raster --source av2 \\
-        --path tests/fixtures/av2_sample/0a1e6f0a-1817-4a98-b02e-db8c9327d151 \\
-        --out reports/raster_av2_sample.png
-    python -m home_lab.viz raster --source av1 --path /data/av1/val/data/1.csv \\
-        --map-dir /data/av1/map_files --preset cpu --out /tmp/av1.png
+    python -m home_lab.viz out=reports/raster_synthetic.png         # the built-in scene
+    python -m home_lab.viz what=raster source=av2 \
+        path=tests/fixtures/av2_sample/0a1e6f0a-1817-4a98-b02e-db8c9327d151 \
+        out=reports/raster_av2_sample.png
+    python -m home_lab.viz source=av1 path=tests/fixtures/av1/val/data/1.csv \
+        map_dir=tests/fixtures/av1/map_files raster=cpu out=av1.png
 
-The PNG shows the channels composited in colour (left: drivable area grey, boundaries light
-grey, centerlines in their heading colour, other agents blue, the target white, older steps
-fainter) and every channel on its own (right).
+The rasterizer is the ``raster`` config group (``raster=paper`` by default, ``raster=cpu``,
+any ``raster.<field>=``) or a raster yaml file outside ``conf/`` (``raster_yaml=FILE``). The
+PNG shows the channels composited in colour and every channel on its own
+(:mod:`home_lab.reporting.raster_picture`).
 """
 
 from __future__ import annotations
 
-import argparse
-from collections.abc import Sequence
+from dataclasses import dataclass
+from enum import Enum
 from pathlib import Path
+from typing import Any
 
-import matplotlib
+import hydra
+from hydra.utils import instantiate
+from omegaconf import MISSING, DictConfig, OmegaConf
+from omegaconf.errors import OmegaConfBaseException
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from hydra.utils import instantiate  # noqa: E402
-from omegaconf import OmegaConf  # noqa: E402
+from home_lab.raster.rasterizer import Rasterizer
+from home_lab.reporting.raster_picture import composite, load_sample, render_raster_png
 
-from home_lab.raster.channels import (  # noqa: E402
-    BOUNDARIES,
-    CENTERLINE,
-    DRIVABLE,
-    ChannelLayout,
-    heading_to_rgb,
-)
-from home_lab.geometry import Grid  # noqa: E402
-from home_lab.raster.rasterizer import Rasterizer  # noqa: E402
-from home_lab.types import AgentSample  # noqa: E402
+__all__ = ["CONF_DIR", "composite", "draw", "load_rasterizer", "load_sample", "main"]
 
-CONF_DIR = Path(__file__).resolve().parents[1] / "conf" / "raster"
-_TARGET_RGB = np.array([1.0, 1.0, 1.0])
-_OTHERS_RGB = np.array([0.35, 0.6, 1.0])
+#: The configs (absolute: Hydra reads a relative config_path as a package when ``main`` is
+#: called in-process instead of as ``python -m``).
+CONFIGS = Path(__file__).resolve().parents[1] / "conf"
+CONF_DIR = CONFIGS / "raster"
 
 
-def _history_alpha(stack: np.ndarray) -> np.ndarray:
-    """(N, H, W) uint8 step channels (oldest first) -> (H, W) alpha, older steps fainter."""
-    n = len(stack)
-    weights = np.linspace(0.25, 1.0, n)[:, None, None]
-    return np.max(stack.astype(np.float64) / 255.0 * weights, axis=0)
+class Picture(Enum):
+    """What ``home_lab.viz`` draws."""
+
+    raster = "raster"  # the raster input of one sample
 
 
-def composite(image: np.ndarray, layout: ChannelLayout) -> np.ndarray:
-    """(C, H, W) uint8 raster -> (H, W, 3) float RGB picture in [0, 1]."""
-    if image.ndim != 3 or image.shape[0] != layout.num_channels:
-        raise ValueError(
-            f"raster must be (C={layout.num_channels}, H, W) for this layout, got {image.shape}"
-        )
-    f = image.astype(np.float64) / 255.0
-    rgb = np.repeat((0.22 * f[DRIVABLE])[..., None], 3, axis=2)
-    rgb = np.maximum(rgb, 0.55 * f[BOUNDARIES][..., None])
-    lanes = f[CENTERLINE].transpose(1, 2, 0)  # (H, W, 3) heading colour times coverage
-    a = lanes.max(axis=2, keepdims=True)
-    rgb = rgb * (1 - a) + 0.85 * lanes
-    for stack, colour in [
-        (image[layout.others_history], _OTHERS_RGB),
-        (image[layout.target_history], _TARGET_RGB),
-    ]:
-        alpha = _history_alpha(stack)[..., None]
-        rgb = rgb * (1 - alpha) + colour * alpha
-    return np.clip(rgb, 0.0, 1.0)
+class Source(Enum):
+    """Where the sample comes from."""
+
+    synthetic = "synthetic"  # the built-in synthetic scene (home_lab.raster.demo_scene)
+    av2 = "av2"  # an Argoverse 2 scenario folder
+    av1 = "av1"  # an Argoverse 1 sequence CSV (with its map_files/)
 
 
-def _heading_wheel(ax: plt.Axes) -> None:
-    """A small legend: the colour of each lane heading (target frame, +x = right)."""
-    n = 65
-    ys, xs = np.mgrid[1 : -1 : n * 1j, -1 : 1 : n * 1j]
-    r = np.hypot(xs, ys)
-    wheel = heading_to_rgb(np.arctan2(ys, xs)).astype(np.float64) / 255.0
-    wheel[(r > 1) | (r < 0.45)] = 0.0
-    ax.imshow(wheel)
-    ax.set_title("lane heading", fontsize=8, color="w")
-    ax.axis("off")
+@dataclass
+class VizOptions:
+    """The types of ``conf/viz.yaml`` (its values are the defaults)."""
+
+    what: Picture = MISSING
+    source: Source = MISSING
+    path: str | None = MISSING
+    map_dir: str | None = MISSING
+    raster_yaml: str | None = MISSING
+    seed: int = MISSING
+    out: str = MISSING
+    raster: Any = MISSING
 
 
-def render_raster_png(
-    image: np.ndarray, layout: ChannelLayout, grid_px: Grid, out: Path, title: str
-) -> None:
-    """Write the composite and the per-channel grid of a (C, H, W) uint8 raster to ``out``.
-
-    Args:
-        image: (C, H, W) uint8 raster.
-        layout: its channel layout.
-        grid_px: its pixel grid (for the metre axes).
-        out: PNG path (parent folders are created).
-        title: figure title.
-    """
-    C, H, W = image.shape
-    cols = 9
-    rows = int(np.ceil(C / cols))
-    fig = plt.figure(figsize=(18.0, 8.2), facecolor="black")
-    ax = fig.add_subplot(fig.add_gridspec(1, 1, left=0.04, right=0.40, top=0.93, bottom=0.07)[0])
-    (left, top), (right, bottom) = grid_px.to_metres(np.array([[-0.5, -0.5], [W - 0.5, H - 0.5]]))
-    ax.imshow(composite(image, layout), extent=(left, right, bottom, top))
-    ax.set_title(title, color="w", fontsize=10)
-    ax.set_xlabel("x (m, target heading)", color="w")
-    ax.set_ylabel("y (m, left)", color="w")
-    ax.tick_params(colors="w")
-    _heading_wheel(fig.add_axes((0.405, 0.74, 0.06, 0.14)))
-    fig.text(0.407, 0.70, "target: white\nothers: blue\nolder: fainter", color="w", fontsize=8,
-             va="top")  # fmt: skip
-    panels = fig.add_gridspec(
-        rows, cols, left=0.47, right=0.995, top=0.95, bottom=0.02, wspace=0.05, hspace=0.3
-    )
-    for c, name in enumerate(layout.names()):
-        sub = fig.add_subplot(panels[c // cols, c % cols])
-        sub.imshow(image[c], cmap="gray", vmin=0, vmax=255, interpolation="nearest")
-        sub.set_title(f"{c}: {name}", color="w", fontsize=7)
-        sub.set_xticks([])
-        sub.set_yticks([])
-        for spine in sub.spines.values():
-            spine.set_color("0.3")
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=100, facecolor="black")
-    plt.close(fig)
+def options(cfg: DictConfig) -> VizOptions:
+    """``cfg`` checked against :class:`VizOptions`: a wrong type or unknown key raises a
+    ValueError naming the key."""
+    try:
+        opts = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(VizOptions), cfg))
+    except OmegaConfBaseException as exc:
+        raise ValueError(f"home_lab.viz: bad option: {exc}") from exc
+    assert isinstance(opts, VizOptions)
+    return opts
 
 
 def load_rasterizer(config: Path) -> Rasterizer:
-    """Instantiate the Rasterizer of a ``conf/raster/*.yaml`` file."""
+    """Instantiate the Rasterizer of a raster yaml file (e.g. ``conf/raster/*.yaml``)."""
     if not config.is_file():
         raise FileNotFoundError(f"raster config not found: {config}")
     raster = instantiate(OmegaConf.load(config))
@@ -136,59 +87,36 @@ def load_rasterizer(config: Path) -> Rasterizer:
     return raster
 
 
-def load_sample(source: str, path: Path | None, map_dir: Path | None, seed: int) -> AgentSample:
-    """The sample to draw: the built-in synthetic scene, an AV2 scenario or an AV1 CSV."""
-    if source == "synthetic":
-        from home_lab.raster.demo_scene import synthetic_sample
-
-        return synthetic_sample(seed)
-    if path is None:
-        raise ValueError(f"--path is required for --source {source}")
-    from home_lab.data.sample import build_sample
-
-    if source == "av2":
-        from home_lab.data.argoverse2 import load_scenario
-
-        return build_sample(load_scenario(path), max_agents=32, map_radius_m=80.0)
-    if map_dir is None:
-        raise ValueError("--map-dir (the Argoverse 1 map_files/ folder) is required for av1")
-    from home_lab.data.argoverse1 import load_maps, read_sequence
-
-    return build_sample(read_sequence(path, load_maps(map_dir)), max_agents=32)
-
-
-def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="python -m home_lab.viz",
-        description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+def draw(opts: VizOptions) -> Path:
+    """Draw the picture ``opts`` asks for; returns the written PNG path."""
+    if opts.raster_yaml is not None:
+        raster = load_rasterizer(Path(opts.raster_yaml))
+    else:
+        raster = instantiate(opts.raster)
+        if not isinstance(raster, Rasterizer):
+            raise ValueError(f"raster: _target_ must be a Rasterizer, got {type(raster).__name__}")
+    sample = load_sample(
+        opts.source.value,
+        None if opts.path is None else Path(opts.path),
+        None if opts.map_dir is None else Path(opts.map_dir),
+        opts.seed,
     )
-    sub = parser.add_subparsers(dest="command", required=True)
-    r = sub.add_parser("raster", help="draw the raster input of one sample")
-    r.add_argument("--source", choices=["synthetic", "av2", "av1"], default="synthetic")
-    r.add_argument("--path", type=Path, help="AV2 scenario folder or AV1 sequence CSV")
-    r.add_argument("--map-dir", type=Path, help="AV1 map_files/ folder")
-    r.add_argument("--preset", choices=["paper", "cpu"], default="paper")
-    r.add_argument("--config", type=Path, help="a raster yaml (overrides --preset)")
-    r.add_argument("--seed", type=int, default=0, help="synthetic scene seed")
-    r.add_argument("--out", type=Path, default=Path("raster.png"))
-    return parser
-
-
-def main(argv: Sequence[str] | None = None) -> Path:
-    """CLI entry point; returns the written PNG path."""
-    args = _parser().parse_args(argv)
-    raster = load_rasterizer(args.config or CONF_DIR / f"{args.preset}.yaml")
-    sample = load_sample(args.source, args.path, args.map_dir, args.seed)
-    image = raster(sample)
+    image = raster(sample)  # (C, H, W) uint8
+    C, H, W = image.shape
     title = (
-        f"{args.source} {sample.seq_id[:13]}: {image.shape[0]} x {image.shape[1]} x "
-        f"{image.shape[2]} at {raster.grid.resolution_m} m/px, {sample.map.num_lanes} lanes, "
+        f"{opts.source.value} {sample.seq_id[:13]}: {C} x {H} x {W} at "
+        f"{raster.grid.resolution_m} m/px, {sample.map.num_lanes} lanes, "
         f"{sample.num_agents} agents"
     )
-    render_raster_png(image, raster.layout, raster.grid, args.out, title)
-    print(f"wrote {args.out}")
-    return Path(args.out)
+    out = Path(opts.out)
+    render_raster_png(image, raster.layout, raster.grid, out, title)
+    return out
+
+
+@hydra.main(version_base="1.3", config_path=str(CONFIGS), config_name="viz")
+def main(cfg: DictConfig) -> None:
+    """Entry point: draw the picture of ``conf/viz.yaml`` with the command-line overrides."""
+    print(f"wrote {draw(options(cfg))}")
 
 
 if __name__ == "__main__":

@@ -1,18 +1,19 @@
 """Run every sweep, evaluation and the report in order: ``python sweeps/reproduce.py``.
 
     python sweeps/reproduce.py                                   # SCALE=demo on the synthetic world
+    python sweeps/reproduce.py --scale medium                    # hours on 2 CPU cores
     python sweeps/reproduce.py --scale paper --data argoverse1 --root /data/av1 -- trainer=gpu
     python sweeps/reproduce.py --only table2_output --seeds 0,1,2 --launcher joblib
 
 Steps (each an ordinary HOME-lab command, run as a subprocess; a failing step is logged and
 the others go on, the report then marks its cells missing and says why):
 
-1. the trajectory-completion model (``python -m home_lab.train model=completion``);
+1. the trajectory-completion model (``python -m home_lab.train experiment=completion``);
 2. the training sweeps (``python -m home_lab.train -m +sweep=<name>``): by default
    ``table2_output`` (three heads) and ``modalities`` (regression with k modes). Table III,
    the trade-off figure and Table I use ONE image-heatmap model, as in the paper (its
    Table III "Ours (MR)" row is Table II's image-heatmap row): the ``heatmap`` job of
-   ``table2_output``; ``--only table3_sampling,tradeoff,table1`` trains them separately;
+   ``table2_output``; ``--only sampling`` trains it separately;
 3. ``python -m home_lab.evaluate ckpt_path=<best> sampler=all completion_ckpt=...`` on every
    trained job (one network pass, every sampler, the oracle on the synthetic world);
 4. ``python -m home_lab.report runs=<sweep dir> out=<out>``.
@@ -32,11 +33,9 @@ from collections.abc import Sequence
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-SWEEPS = ("table2_output", "modalities", "table3_sampling", "tradeoff", "table1")
+SWEEPS = ("table2_output", "modalities", "sampling")
 DEFAULT_SWEEPS = ("table2_output", "modalities")
-# The completion model logs val/ADE and val/FDE (no val/MR_6): keep its best checkpoint by FDE.
-COMPLETION = ["callbacks.checkpoint.monitor=val/FDE", "callbacks.checkpoint.filename=best"]
-SCALES = {"demo": ["experiment=demo"], "paper": ["experiment=paper"]}
+SCALES = ("demo", "medium", "paper")  # the `preset` group
 LAUNCHERS = {
     "basic": [],
     "joblib": ["hydra/launcher=joblib"],
@@ -46,7 +45,7 @@ LAUNCHERS = {
 
 def base_overrides(scale: str, data: str, root: str | None) -> list[str]:
     """The overrides every training step shares: the preset, the data and its root."""
-    out = list(SCALES[scale])
+    out = [f"preset={scale}"]
     if data != "synth":
         if root is None:
             raise ValueError(f"--data {data} needs --root (the dataset folder)")
@@ -82,7 +81,7 @@ def trained_jobs(sweep_dir: Path) -> list[Path]:
 
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    p.add_argument("--scale", choices=sorted(SCALES), default="demo")
+    p.add_argument("--scale", choices=SCALES, default="demo")
     p.add_argument("--data", choices=("synth", "argoverse1", "argoverse2"), default="synth")
     p.add_argument("--root", default=None, help="dataset folder (required for Argoverse)")
     p.add_argument("--seeds", default="0", help="comma-separated seeds of every sweep")
@@ -108,8 +107,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     completion: list[str] = []
     if not a.no_completion:
         run_dir = work / "completion"
-        args = ["home_lab.train", "model=completion", f"hydra.run.dir={run_dir}",
-                "task_name=completion", *COMPLETION, *base]  # fmt: skip
+        args = ["home_lab.train", "experiment=completion", f"hydra.run.dir={run_dir}",
+                "callbacks.checkpoint.filename=best", *base]  # fmt: skip
         if step("completion", args, logs, a.dry_run):
             ckpt = (run_dir / "checkpoints" / "best.ckpt") if not a.dry_run else run_dir
             completion = [f"completion_ckpt={ckpt}"]

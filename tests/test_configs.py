@@ -2,56 +2,49 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
 import torch
-from hydra import compose, initialize_config_dir
-from hydra.core.hydra_config import HydraConfig
 from hydra.errors import MissingConfigException
 from hydra.utils import instantiate
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
+from home_lab.data.datamodule import HomeDataModule
 from home_lab.data.preprocess import SampleOptions
+from home_lab.models.forecasts import KINDS
 from home_lab.raster.rasterizer import Rasterizer
 
-CONF = Path(__file__).parents[1] / "conf"
+CONF = Path(__file__).resolve().parents[1] / "conf"
+Compose = Callable[..., DictConfig]  # the compose_config fixture (tests/conftest.py)
 
 
 def options(group: str) -> list[str]:
     return sorted(p.stem for p in (CONF / group).glob("*.yaml"))
 
 
-def compose_cfg(overrides: list[str], tmp_path: Path) -> DictConfig:
-    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
-        cfg = compose("config", overrides=overrides, return_hydra_config=True)
-    # resolve ${hydra:...} without a running Hydra app
-    cfg.hydra.runtime.output_dir = str(tmp_path / "run")
-    cfg.hydra.runtime.cwd = str(tmp_path)
-    HydraConfig.instance().set_config(cfg)
-    out = OmegaConf.masked_copy(cfg, [str(k) for k in cfg if k != "hydra"])
-    OmegaConf.resolve(out)
-    return out
-
-
 @pytest.mark.parametrize("name", options("data"))
-def test_data_options(name: str, tmp_path: Path) -> None:
-    cfg = compose_cfg([f"data={name}", f"data.root={tmp_path}/d"], tmp_path)
-    source = instantiate(cfg.data.source)
-    assert isinstance(instantiate(cfg.data.sample_options), SampleOptions)
-    assert str(source.root) == f"{tmp_path}/d"
+def test_data_options(name: str, compose_config: Compose, tmp_path: Path) -> None:
+    """Each data option is one object, the DataModule, with its source and rasterizer."""
+    cfg = compose_config([f"data={name}", f"data.root={tmp_path}/d"])
+    dm = instantiate(cfg.data)
+    assert isinstance(dm, HomeDataModule) and isinstance(dm.sample_options, SampleOptions)
+    assert isinstance(dm.rasterizer, Rasterizer) and dm.name == name
+    assert str(dm.source.root) == f"{tmp_path}/d" and dm.root == tmp_path / "d"
     assert cfg.data.num_history + cfg.data.num_future in (50, 110)
+    assert dm.num_future == cfg.data.num_future and dm.batch_size == cfg.preset.batch_size
 
 
 @pytest.mark.parametrize("name", options("raster"))
-def test_raster_options(name: str, tmp_path: Path) -> None:
-    r = instantiate(compose_cfg([f"raster={name}"], tmp_path).raster)
+def test_raster_options(name: str, compose_config: Compose) -> None:
+    r = instantiate(compose_config([f"raster={name}"]).raster)
     assert isinstance(r, Rasterizer) and r.num_channels == 5 + 2 * r.layout.num_history
 
 
 @pytest.mark.parametrize("name", options("sampler"))
-def test_sampler_options(name: str, tmp_path: Path) -> None:
-    cfg = compose_cfg([f"sampler={name}"], tmp_path)
+def test_sampler_options(name: str, compose_config: Compose) -> None:
+    cfg = compose_config([f"sampler={name}"])
     sampler = instantiate(cfg.sampler)
     assert sampler.resolution_m == cfg.raster.resolution_m
     heat = torch.rand(2, 32, 32)
@@ -61,8 +54,8 @@ def test_sampler_options(name: str, tmp_path: Path) -> None:
 
 
 @pytest.mark.parametrize("name", [n for n in options("trainer") if "gpu" not in n and n != "ddp"])
-def test_cpu_trainer_options(name: str, tmp_path: Path) -> None:
-    cfg = compose_cfg([f"trainer={name}", "logger=csv"], tmp_path)
+def test_cpu_trainer_options(name: str, compose_config: Compose) -> None:
+    cfg = compose_config([f"trainer={name}", "logger=csv"])
     callbacks = [instantiate(c) for c in cfg.callbacks.values()]
     loggers = [instantiate(c) for c in cfg.logger.values()]
     trainer = instantiate(cfg.trainer, callbacks=callbacks, logger=loggers)
@@ -70,51 +63,100 @@ def test_cpu_trainer_options(name: str, tmp_path: Path) -> None:
 
 
 @pytest.mark.parametrize("name", ["gpu", "ddp"])
-def test_gpu_trainer_options_compose(name: str, tmp_path: Path) -> None:
-    cfg = compose_cfg([f"trainer={name}"], tmp_path)
+def test_gpu_trainer_options_compose(name: str, compose_config: Compose) -> None:
+    cfg = compose_config([f"trainer={name}"])
     assert cfg.trainer.accelerator == "gpu" and cfg.trainer.precision == "bf16-mixed"
 
 
 @pytest.mark.parametrize("name", options("logger"))
-def test_logger_options(name: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_logger_options(
+    name: str, compose_config: Compose, monkeypatch: pytest.MonkeyPatch
+) -> None:
     monkeypatch.setenv("WANDB_MODE", "offline")
-    cfg = compose_cfg([f"logger={name}"], tmp_path)
+    cfg = compose_config([f"logger={name}"])
     assert all(instantiate(c) is not None for c in cfg.logger.values())
 
 
 @pytest.mark.parametrize("head", options("head"))
 @pytest.mark.parametrize("backbone", options("backbone"))
-def test_module_for_every_head_and_backbone(head: str, backbone: str, tmp_path: Path) -> None:
-    cfg = compose_cfg([f"head={head}", f"backbone={backbone}"], tmp_path)
-    module = instantiate(cfg.module)
+def test_module_for_every_head_and_backbone(
+    head: str, backbone: str, compose_config: Compose
+) -> None:
+    cfg = compose_config([f"head={head}", f"backbone={backbone}", "preset=paper"])
+    module = instantiate(cfg.model)
+    assert module.kind == head
     opt = module.configure_optimizers()
     assert opt["lr_scheduler"]["scheduler"].milestones == {3: 1, 6: 1, 9: 1, 13: 1}
 
 
-@pytest.mark.parametrize("name", options("experiment"))
-def test_experiments_compose(name: str, tmp_path: Path) -> None:
-    cfg = compose_cfg([f"experiment={name}"], tmp_path)
-    if cfg.model._target_.endswith("TrajectoryCompletion"):  # no raster: kept by val/FDE
-        assert cfg.callbacks.checkpoint.monitor == "val/FDE"
-        assert cfg.model.future_steps == cfg.data.num_future
-        return
-    assert cfg.model.in_channels == instantiate(cfg.raster).num_channels
-    assert cfg.model.input_size == cfg.raster.size_px
-
-
-def test_experiment_overrides_top_level_values(tmp_path: Path) -> None:
-    cfg = compose_cfg(["experiment=demo"], tmp_path)
-    assert cfg.datamodule.batch_size == 16 and cfg.trainer.max_epochs == 3
-    assert (
-        compose_cfg(["experiment=demo", "datamodule.batch_size=4"], tmp_path).datamodule.batch_size
-        == 4
+@pytest.mark.parametrize("preset", options("preset"))
+@pytest.mark.parametrize("data", options("data"))
+@pytest.mark.parametrize("model", options("model"))
+def test_every_model_on_every_dataset_and_preset(
+    model: str, data: str, preset: str, compose_config: Compose, tmp_path: Path
+) -> None:
+    """No pairing by hand: the network's sizes follow the raster and the data set."""
+    cfg = compose_config(
+        [f"model={model}", f"data={data}", f"preset={preset}", f"data.root={tmp_path}"]
     )
-    paper = compose_cfg(["experiment=paper"], tmp_path)
-    assert paper.raster.size_px == 224 and paper.model.in_channels == 45
+    raster = instantiate(cfg.raster)
+    net = cfg.model.net
+    if model == "home":
+        assert net.in_channels == raster.num_channels and net.input_size == cfg.raster.size_px
+        assert net.resolution_m == cfg.sampler.resolution_m == cfg.raster.resolution_m
+    if model == "completion":
+        assert (net.history_steps, net.future_steps) == (cfg.data.num_history, cfg.data.num_future)
+    if model == "constant_velocity":
+        assert net.future_steps == cfg.data.num_future
+    assert cfg.trainer.max_epochs == cfg.preset.max_epochs
+    assert instantiate(cfg.model).kind in KINDS
 
 
-def test_unknown_option_lists_the_choices(tmp_path: Path) -> None:
+@pytest.mark.parametrize("preset", options("preset"))
+@pytest.mark.parametrize("name", options("experiment"))
+def test_every_stage_composes_with_every_scale(
+    name: str, preset: str, compose_config: Compose
+) -> None:
+    cfg = compose_config([f"experiment={name}", f"preset={preset}"])
+    assert cfg.preset.name == preset
+    if name == "completion":
+        assert cfg.callbacks.checkpoint.monitor == "val/minADE_1"
+        assert instantiate(cfg.model).kind == "completion"
+
+
+def test_presets_set_scale_in_one_place(compose_config: Compose) -> None:
+    demo = compose_config(["preset=demo"])
+    assert demo.data.batch_size == 16 and demo.trainer.max_epochs == 3
+    assert demo.data.source.n_train == 800 and demo.data.root.endswith("synth_demo")
+    assert compose_config(["preset=demo", "data.batch_size=4"]).data.batch_size == 4
+    medium = compose_config(["preset=medium"])
+    assert medium.data.source.n_train >= 20000 and medium.data.source.n_test >= 2000
+    paper = compose_config(["preset=paper"])
+    assert paper.raster.size_px == 224 and paper.model.net.in_channels == 45
+    assert paper.model.net.width_mult == 1.0 == paper.head.width_mult == paper.backbone.width_mult
+
+
+def test_debug_shrinks_any_run(compose_config: Compose) -> None:
+    cfg = compose_config(["debug=fast", "preset=medium"])
+    assert cfg.trainer.limit_train_batches == 2 and cfg.data.num_workers == 0
+    assert cfg.data.source.n_train < 100
+
+
+def test_physical_options_are_in_metres(compose_config: Compose) -> None:
+    """sigma and the sampler radii keep their meaning in metres across presets."""
+    for preset in ("demo", "paper"):
+        cfg = compose_config([f"preset={preset}", "sampler=all"])
+        module = instantiate(cfg.model)
+        head = module.net.head
+        assert head.sigma_m == 2.0
+        sampler = instantiate(cfg.sampler)
+        assert sampler.fde.radius_m == 1.8 and sampler.fde.neighbourhood_m == 3.0
+        # MR / FDE work at 0.25 m/px whatever the heatmap's resolution
+        assert cfg.raster.resolution_m / sampler.mr.upsample == 0.25
+
+
+def test_unknown_option_lists_the_choices(compose_config: Compose) -> None:
     with pytest.raises(MissingConfigException) as info:
-        compose_cfg(["head=nonexistent"], tmp_path)
+        compose_config(["head=nonexistent"])
     for choice in options("head"):
         assert choice in str(info.value)

@@ -12,13 +12,16 @@ import torch
 from lightning.pytorch.callbacks import ModelCheckpoint
 from torch.utils.data import DataLoader, Dataset
 
+from home_lab.checkpoints import load_checkpoint
+from home_lab.evaluation.completion import Completion
+from home_lab.evaluation.runner import Evaluator
+from home_lab.geometry import Grid
 from home_lab.lit_module import HomeLitModule
 from home_lab.models.backbone import PaperCNN
 from home_lab.models.baseline import ConstantVelocityForecaster
 from home_lab.models.completion import TrajectoryCompletion
 from home_lab.models.heads import HeatmapHead, RegressionHead
 from home_lab.models.home import HomeModel
-from home_lab.geometry import Grid
 from home_lab.samplers import MRSampler
 from home_lab.types import Batch
 
@@ -79,7 +82,7 @@ def tiny_home(head: str = "heatmap", width: int = 8) -> HomeModel:
     cnn = partial(PaperCNN, channels=(width, 16, 16), convs_per_stage=(1, 1, 1))
     return HomeModel(
         cnn, heads[head], in_channels=C, input_size=SIZE, range_channels=16,
-        history_conv_channels=8, history_dim=8, attention_dim=8,
+        history_conv_channels=8, history_dim=8, attention_dim=8, resolution_m=RES,
     )  # fmt: skip
 
 
@@ -89,7 +92,6 @@ def lit(model: torch.nn.Module, lr: float = 3e-3) -> HomeLitModule:
         optimizer=partial(torch.optim.Adam, lr=lr),
         scheduler=partial(torch.optim.lr_scheduler.MultiStepLR, milestones=[2, 3], gamma=0.5),
         sampler=MRSampler(k=6, resolution_m=RES, radius_m=1.8),
-        output_resolution_m=RES,
     )
 
 
@@ -131,14 +133,15 @@ def test_regression_and_completion_fit() -> None:
     tr = trainer(4)
     tr.fit(comp, loader(4, 0), loader(1, 100))
     assert comp.loss(toy_batch(0))[0].item() < 0.5 * first
-    assert {"val/ADE", "val/FDE"} <= set(tr.callback_metrics)
+    assert {"val/minADE_1", "val/minFDE_1"} <= set(tr.callback_metrics)
 
 
 def test_metrics_match_numpy_on_one_batch() -> None:
     module = lit(tiny_home()).eval()
     batch = toy_batch(5)
     with torch.no_grad():
-        ends, prob = module.predict_endpoints(batch)
+        fc = module.forecasts(batch, 6).headline()
+    ends, prob = fc.endpoints, fc.prob
     assert prob is None and ends.shape == (8, 6, 2)
     d = np.linalg.norm(ends.numpy() - batch.future[:, -1:].numpy(), axis=-1)  # (B, K)
     res = trainer(1).validate(module, DataLoader([batch], batch_size=None))[0]
@@ -150,16 +153,19 @@ def test_metrics_match_numpy_on_one_batch() -> None:
 @pytest.mark.parametrize("head", ["heatmap", "regression"])
 def test_forecast_completes_sampled_endpoints(head: str) -> None:
     module = lit(tiny_home(head)).eval()
-    completion = TrajectoryCompletion(history_steps=T_H, future_steps=T_F, pin_endpoint=True)
+    mlp = TrajectoryCompletion(history_steps=T_H, future_steps=T_F, pin_endpoint=True)
+    evaluator = Evaluator(module, Completion(mlp, future_steps=T_F), module.sampler)
     batch = toy_batch(7)
     with torch.no_grad():
-        ends, _ = module.predict_endpoints(batch)
-        traj, prob = module.forecast(batch, completion)
+        ends = module.forecasts(batch, 6).headline().endpoints
+        fc = next(iter(evaluator.model_forecasts(batch)[0].values()))
+    traj, prob = fc.traj, fc.prob
     assert traj.shape == (8, 6, T_F, 2) and prob.shape == (8, 6)
     torch.testing.assert_close(traj[:, :, -1], ends.float())  # one trajectory per endpoint
     torch.testing.assert_close(prob.sum(1), torch.ones(8))
-    cv = HomeLitModule(ConstantVelocityForecaster(T_F)).forecast(batch)
-    np.testing.assert_allclose(cv[0][:, 0, -1].numpy(), [[4.0, 0.0]] * 8, atol=1e-5)
+    cv = HomeLitModule(ConstantVelocityForecaster(T_F)).forecasts(batch, 6).headline()
+    assert cv.trajectories is not None
+    np.testing.assert_allclose(cv.trajectories[:, 0, -1].numpy(), [[4.0, 0.0]] * 8, atol=1e-5)
 
 
 def test_resume_continues_exactly(tmp_path: Path) -> None:
@@ -196,11 +202,12 @@ def test_channels_last_gives_the_same_outputs() -> None:
     fast.load_state_dict(plain.state_dict())
     fast.channels_last = True
     fast.on_fit_start()
-    conv = fast.model.backbone.layers[0][0].conv
+    conv = fast.net.backbone.layers[0][0].conv
     assert conv.weight.is_contiguous(memory_format=torch.channels_last)
     batch = toy_batch(3)
     with torch.no_grad():
-        a, b = plain(batch).heatmap_logits, fast(batch).heatmap_logits
+        a, b = plain.forecasts(batch, 6).heatmap, fast.forecasts(batch, 6).heatmap
+    assert a is not None and b is not None
     torch.testing.assert_close(a, b, rtol=1e-4, atol=1e-4)
 
 
@@ -208,13 +215,29 @@ def test_bad_options_raise() -> None:
     with pytest.raises(ValueError, match="sampler"):
         HomeLitModule(tiny_home(), sampler=None)
     with pytest.raises(ValueError, match="resolution_m"):
-        HomeLitModule(tiny_home(), sampler=MRSampler(k=6, resolution_m=0.5), output_resolution_m=1)
+        HomeLitModule(tiny_home(), sampler=MRSampler(k=6, resolution_m=0.5))
     with pytest.raises(ValueError, match="val_ks"):
         HomeLitModule(ConstantVelocityForecaster(), val_ks=())
-    with pytest.raises(TypeError, match="unsupported model"):
+    with pytest.raises(TypeError, match="Forecaster"):
         HomeLitModule(torch.nn.Linear(2, 2))
-    with pytest.raises(ValueError, match="k = 3"):
-        HomeLitModule(tiny_home(), sampler=MRSampler(k=3, resolution_m=1), output_resolution_m=1)
+    with pytest.raises(ValueError, match="k must be >= 1"):
+        MRSampler(k=6, resolution_m=1)(torch.rand(1, 8, 8), k=0)
+
+
+def test_old_checkpoint_layout_loads(tmp_path: Path) -> None:
+    """Checkpoints from before the redesign (network under ``model.``) load unchanged."""
+    module = lit(tiny_home()).eval()
+    old = {
+        "state_dict": {"model." + k.removeprefix("net."): v for k, v in module.state_dict().items()}
+    }
+    torch.save(old, tmp_path / "old.ckpt")
+    fresh = lit(tiny_home(width=8))
+    load_checkpoint(fresh, tmp_path / "old.ckpt")
+    for name, value in module.state_dict().items():
+        torch.testing.assert_close(fresh.state_dict()[name], value, msg=name)
+    (tmp_path / "cut.ckpt").write_bytes((tmp_path / "old.ckpt").read_bytes()[:100])
+    with pytest.raises(ValueError, match="cut.ckpt is not a readable checkpoint"):
+        load_checkpoint(fresh, tmp_path / "cut.ckpt")
 
 
 class ToySamples(Dataset):

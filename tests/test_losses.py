@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 import torch
 
-from home_lab.losses import completion_loss, focal_loss, gaussian_target, regression_losses
 from home_lab.geometry import PAPER_OUTPUT_GRID, Grid
+from home_lab.losses import completion_loss, focal_loss, gaussian_target, regression_losses
 
 
 def _numpy_focal(prob: np.ndarray, y: np.ndarray) -> float:
@@ -25,7 +25,7 @@ def _numpy_focal(prob: np.ndarray, y: np.ndarray) -> float:
 def test_gaussian_target_matches_formula_and_grid() -> None:
     grid = Grid(40, 0.5)
     ends = torch.tensor([[3.2, -1.1], [0.0, 0.0], [-7.6, 4.9]])
-    y = gaussian_target(ends, grid, sigma_px=4.0).numpy()
+    y = gaussian_target(ends, grid, sigma_m=2.0).numpy()  # 4 px at 0.5 m/px
     assert y.shape == (3, 40, 40)
     for b, e in enumerate(ends.numpy()):
         col, row = grid.pixel_index(e)
@@ -38,10 +38,22 @@ def test_gaussian_target_matches_formula_and_grid() -> None:
     assert yc[144, 144] == 1.0 and int(yc.argmax()) == 144 * 288 + 144
 
 
+@pytest.mark.parametrize("resolution_m", [0.5, 1.0], ids=["paper-0.5m", "cpu-1m"])
+def test_gaussian_target_width_is_in_metres(resolution_m: float) -> None:
+    """The same sigma_m is the same physical Gaussian at any resolution: the target's value
+    at 2 m from its peak is exp(-1/2) on the paper's 0.5 m/px grid and on the CPU 1 m/px grid."""
+    grid = Grid(41, resolution_m)
+    y = gaussian_target(torch.zeros(1, 2), grid, sigma_m=2.0)[0].numpy()
+    c = 20
+    steps = round(2.0 / resolution_m)  # pixels in 2 m
+    np.testing.assert_allclose(y[c, c + steps], np.exp(-0.5), rtol=1e-6)
+    np.testing.assert_allclose(y[c - steps, c], np.exp(-0.5), rtol=1e-6)
+
+
 def test_focal_loss_matches_numpy_formula() -> None:
     rng = np.random.default_rng(0)
     grid = Grid(12, 1.0)
-    y = gaussian_target(torch.tensor([[1.0, 2.0], [-3.0, 0.0]]), grid, sigma_px=2.0)
+    y = gaussian_target(torch.tensor([[1.0, 2.0], [-3.0, 0.0]]), grid, sigma_m=2.0)
     logits = torch.tensor(rng.normal(0, 2, (2, 1, 12, 12)), dtype=torch.float32)
     got = focal_loss(logits, y).item()
     ref = _numpy_focal(1 / (1 + np.exp(-logits.double().numpy()[:, 0])), y.double().numpy())

@@ -5,5 +5,5 @@ _partial_: true  # HomeModel calls it with in_channels
 channels: [64, 128, 256, 512]
 convs_per_stage: [2, 2, 2, 2]
 coord: true
-# one width knob for the whole network (model.width_mult; 1.0 = paper sizes)
-width_mult: ${oc.select:model.width_mult,1.0}
+# one width knob for the whole network (preset.width_mult; 1.0 = paper sizes)
+width_mult: ${preset.width_mult}

@@ -5,4 +5,4 @@ channels: [64, 128, 256, 512]
 blocks_per_stage: [1, 1, 1, 1]
 stem_channels: 32
 coord: true
-width_mult: ${oc.select:model.width_mult,1.0}
+width_mult: ${preset.width_mult}

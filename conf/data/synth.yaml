@@ -1,31 +1,36 @@
-# The built-in synthetic world (HOME-Synth, Argoverse 1 format), generated on first use
-# into ${data.root} (set HOME_LAB_DATA to move it), then preprocessed like Argoverse 1.
+# The built-in synthetic world (HOME-Synth, Argoverse 1 format) as the DataModule: generated
+# on first use into ${data.root} (set HOME_LAB_DATA to move it; its size is the preset's
+# `preset.world`), preprocessed into the cache, rasterised by ${raster} in the workers.
+_target_: home_lab.data.datamodule.HomeDataModule
 name: synth
-root: ${oc.env:HOME_LAB_DATA,${work_dir}/data}/synth
-map_dir: ${data.root}/map_files
-cache_root: ${data.root}/cache
+root: ${oc.env:HOME_LAB_DATA,${work_dir}/data}/synth_${preset.name}
 num_history: 20
 num_future: 30
-max_agents: 32
-generate: {n_train: 2000, n_val: 400, n_test: 100, seed: 0, oracle_rollouts: 256, workers: 2}
 source:
   _target_: home_lab.data.sources.SynthSource
   root: ${data.root}
-  n_train: ${data.generate.n_train}
-  n_val: ${data.generate.n_val}
-  n_test: ${data.generate.n_test}
-  seed: ${data.generate.seed}
-  oracle_rollouts: ${data.generate.oracle_rollouts}
-  workers: ${data.generate.workers}
+  n_train: ${preset.world.n_train}
+  n_val: ${preset.world.n_val}
+  n_test: ${preset.world.n_test}
+  seed: ${preset.world.seed}
+  oracle_rollouts: ${preset.world.oracle_rollouts}
+  workers: ${data.preprocess_workers}
   num_history: ${data.num_history}
   lane_width_m: 3.8
+cache_root: ${data.root}/cache
+rasterizer: ${raster}
 sample_options:
   _target_: home_lab.data.preprocess.SampleOptions
   max_agents: ${data.max_agents}
-  map_radius_m: 80.0
+  map_radius_m: 80.0        # covers +-56 m rotated by pi/4 (56 * sqrt(2) = 79.2 m)
   neighbour_radius_m: 100.0
-preprocess:
-  splits: [train, val, test]
-  workers: 2
-  shard_size: 1000
-  on_error: raise           # the generated world has no bad sequences: any error is a bug
+max_agents: 32
+batch_size: ${preset.batch_size}
+num_workers: ${preset.num_workers}
+augmentation:
+  _target_: home_lab.data.dataset.Augmentation
+  rotation_p: 0.5
+  max_rotation_rad: 0.7853981633974483   # pi / 4
+preprocess_workers: 2
+shard_size: 1000
+on_error: raise             # the generated world has no bad sequences: any error is a bug

@@ -5,4 +5,6 @@ _partial_: true
 num_modes: 6
 hidden_dims: [512, 256]
 position_scale_m: 10.0
-width_mult: ${oc.select:model.width_mult,1.0}
+width_mult: ${preset.width_mult}
+temperature_m: 1.0          # classification target softmax(-distance / temperature)
+classification_weight: 1.0

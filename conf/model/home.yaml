@@ -1,19 +1,38 @@
-# The HOME network at the paper's sizes (pair with raster=paper); the raster encoder and the
-# output head come from the `backbone` and `head` groups (both partials called by HomeModel).
-# (45, 224, 224) -> (512, 14, 14) -> range extension (18, 18) -> heatmap (1, 288, 288).
-_target_: home_lab.models.home.HomeModel
-backbone: ${backbone}
-head: ${head}
-in_channels: 45
-input_size: 224
-range_layers: 2
-range_channels: 512
-use_history: true
-use_attention: true
-history_conv_channels: 64
-history_dim: 128
-gru_layers: 1
-attention_dim: 128
-attention_heads: 1
-coord: true
-width_mult: 1.0
+# The HOME network in its LightningModule. The raster encoder and the output head come from
+# the `backbone` and `head` groups (partials HomeModel calls); sizes that must agree with the
+# raster are interpolated from it, the network's width and range extension from the preset.
+# Paper preset: (45, 224, 224) -> (512, 14, 14) -> range extension (18, 18) -> (1, 288, 288);
+# CPU presets: (25, 112, 112) at 1 m/px -> (128, 7, 7) -> (9, 9) -> (1, 144, 144), the same
+# +-56 m input and +-72 m output.
+_target_: home_lab.lit_module.HomeLitModule
+_convert_: all              # plain lists in checkpoints (torch.load weights_only)
+net:
+  _target_: home_lab.models.home.HomeModel
+  backbone: ${backbone}
+  head: ${head}
+  in_channels: ${raster_channels:${raster.num_history}}
+  input_size: ${raster.size_px}
+  resolution_m: ${raster.resolution_m}
+  range_layers: ${preset.range_layers}
+  range_channels: 512
+  use_history: true
+  use_attention: true
+  history_conv_channels: 64
+  history_dim: 128
+  gru_layers: 1
+  attention_dim: 128
+  attention_heads: 1
+  coord: true
+  width_mult: ${preset.width_mult}
+sampler: ${sampler}         # validation endpoints of heatmap heads (called with k = max(val_ks))
+val_ks: [1, 6]
+channels_last: ${channels_last}
+optimizer:
+  _target_: torch.optim.Adam
+  _partial_: true
+  lr: 1.0e-3
+scheduler:
+  _target_: torch.optim.lr_scheduler.MultiStepLR
+  _partial_: true
+  milestones: ${preset.lr_milestones}
+  gamma: 0.5

@@ -4,6 +4,6 @@ k: 6
 resolution_m: ${raster.resolution_m}
 max_iterations: 7
 radius_m: 1.8
-upsample: 2
+sample_resolution_m: 0.25    # MR / FDE work on the heatmap upsampled to this (paper: 0.25 m/px)
 neighbourhood_m: 3.0
 kmeans_iterations: 10

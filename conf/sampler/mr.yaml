@@ -3,4 +3,4 @@ _target_: home_lab.samplers.samplers.MRSampler
 k: 6
 resolution_m: ${raster.resolution_m}
 radius_m: 1.8
-upsample: 2
+sample_resolution_m: 0.25    # MR / FDE work on the heatmap upsampled to this (paper: 0.25 m/px)

@@ -1,6 +1,6 @@
 # @package _global_
 # Table II (output representation): one training run per head, MR sampler, val split.
-#   python -m home_lab.train -m +sweep=table2_output [experiment=demo|paper] [seed=0,1,2]
+#   python -m home_lab.train -m +sweep=table2_output [preset=demo|medium|paper] [seed=0,1,2]
 #   python -m home_lab.train -m +sweep=table2_output hydra/launcher=joblib   # parallel jobs
 # Rows: scalar bottleneck + regression / scalar bottleneck + heatmap / image + heatmap.
 sweep_name: table2_output

@@ -11,6 +11,11 @@ workers: 2                  # processes
 progress: true
 report: true                # print the oracle multimodality report after generating
 
+defaults:
+  - _self_
+  - override hydra/job_logging: none
+  - override hydra/hydra_logging: none
+
 hydra:
   run:
     dir: .

@@ -3,7 +3,7 @@ _target_: lightning.Trainer
 accelerator: cpu
 devices: 1
 precision: 32-true
-max_epochs: 16
+max_epochs: ${preset.max_epochs}
 log_every_n_steps: 10
 num_sanity_val_steps: 0
 gradient_clip_val: null

@@ -8,7 +8,7 @@ strategy: ddp
 sync_batchnorm: true
 precision: bf16-mixed
 benchmark: true
-max_epochs: 16
+max_epochs: ${preset.max_epochs}
 log_every_n_steps: 50
 num_sanity_val_steps: 0
 use_distributed_sampler: true

@@ -5,7 +5,7 @@ devices: 2
 strategy: ddp
 sync_batchnorm: true
 precision: 32-true
-max_epochs: 16
+max_epochs: ${preset.max_epochs}
 log_every_n_steps: 10
 num_sanity_val_steps: 0
 default_root_dir: ${run_dir}

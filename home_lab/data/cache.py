@@ -7,8 +7,9 @@ Shard layout (``shard_00000.bin``)::
 Each record is one zlib-compressed pickle of a dict of small numpy arrays (see
 :func:`encode_sample`); the footer is a pickle holding the record offsets, sequence ids and
 the shard's preprocessing statistics. A shard is written under a temporary name and renamed
-when complete, so a shard file that exists is whole; an interrupted run leaves only a
-``.tmp`` file, which the next run overwrites.
+when complete (:func:`home_lab.io.atomic_path`), so a shard file that exists is whole; a
+failed write removes its temporary file, and one left by a killed run (``.shard_*.tmp``) is
+never read.
 
 Storage choices (to stay well under 20 KB a sample): map vertices as float16 (0.06 m steps
 at 80 m, far below the 0.5 m raster pixel); lane boundaries that the source derives from the
@@ -29,6 +30,7 @@ import numpy as np
 
 from home_lab.data.errors import DataError
 from home_lab.data.lanes import offset_polylines
+from home_lab.io import atomic_path
 from home_lab.types import AgentSample, LocalMap, Polylines
 
 MAGIC: Final = b"HOMECACH"
@@ -123,21 +125,19 @@ def decode_sample(blob: bytes) -> AgentSample:
 
 
 def write_shard(path: Path, blobs: list[bytes], seq_ids: list[str], stats: dict[str, Any]) -> None:
-    """Write a complete shard atomically (temporary name, then rename)."""
+    """Write a complete shard atomically (:func:`home_lab.io.atomic_path`, flushed to disk)."""
     offsets = np.zeros(len(blobs) + 1, np.int64)
     np.cumsum([len(b) for b in blobs], out=offsets[1:])
     footer = pickle.dumps(
         {"version": VERSION, "offsets": offsets, "seq_ids": seq_ids, "stats": stats}
     )
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "wb") as f:
+    with atomic_path(path) as tmp, open(tmp, "wb") as f:
         for b in blobs:
             f.write(b)
         f.write(footer)
         f.write(_TAIL.pack(len(footer), MAGIC))
         f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+        os.fsync(f.fileno())  # on disk before the rename: a shard that exists is whole
 
 
 def read_footer(path: Path) -> dict[str, Any]:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import cv2
@@ -11,6 +12,7 @@ from torch.utils.data import DataLoader
 
 from home_lab.data.dataset import Augmentation, CachedSampleDataset, collate
 from home_lab.data.preprocess import OnError, SampleOptions, cache_dir_for, preprocess_split
+from home_lab.data.sampler import EpochSampler
 from home_lab.data.sources import SequenceSource
 from home_lab.raster.rasterizer import Rasterizer
 
@@ -33,10 +35,18 @@ class HomeDataModule(L.LightningDataModule):
         num_workers: DataLoader worker processes.
         max_agents: A rows of the history tensor.
         num_future: T_f.
-        augmentation: train-time augmentation (None disables it).
+        augmentation: train-time augmentation (None disables it); drawn afresh every epoch
+            from ``(seed, epoch, index)`` (:mod:`home_lab.data.sampler`), never in val / test.
         preprocess_workers: processes for preprocessing a missing cache.
         on_error: what preprocessing does with a bad sequence (``raise`` / ``skip``).
         train_split / val_split / test_split: split names of the source.
+        name: the data set's name (``synth``, ``argoverse1``, ``argoverse2``: the config choice).
+        root: the data set's folder (what the config's ``data.root`` names).
+        num_history: T_h observed steps of the data set (the configs interpolate it into the
+            networks that must agree with it).
+        seed: seeds the training order and augmentation; None: Lightning's global seed
+            (``PL_GLOBAL_SEED``, set by ``L.seed_everything``; 0 without one), like the
+            ``DistributedSampler`` Lightning makes. Under DDP every rank must get the same one.
     """
 
     def __init__(
@@ -56,8 +66,15 @@ class HomeDataModule(L.LightningDataModule):
         train_split: str = "train",
         val_split: str = "val",
         test_split: str = "test",
+        name: str = "data",
+        root: str | Path | None = None,
+        num_history: int = 20,
+        seed: int | None = None,
     ) -> None:
         super().__init__()
+        self.name = name
+        self.root = None if root is None else Path(root)
+        self.num_history = num_history
         self.source = source
         self.cache_root = Path(cache_root)
         self.rasterizer = rasterizer
@@ -71,6 +88,7 @@ class HomeDataModule(L.LightningDataModule):
         self.shard_size = shard_size
         self.on_error: OnError = on_error
         self.splits = {"train": train_split, "val": val_split, "test": test_split}
+        self.seed = seed
 
     def split_dir(self, split: str) -> Path:
         return cache_dir_for(self.cache_root, self.splits[split], self.source, self.sample_options)
@@ -94,6 +112,10 @@ class HomeDataModule(L.LightningDataModule):
         for split in ("train", "val"):
             self.prepare_split(split)
 
+    def resolved_seed(self) -> int:
+        """The seed of the training order and augmentation (see ``seed``)."""
+        return self.seed if self.seed is not None else int(os.environ.get("PL_GLOBAL_SEED", 0))
+
     def dataset(self, split: str, augment: bool = False) -> CachedSampleDataset:
         return CachedSampleDataset(
             self.split_dir(split),
@@ -101,13 +123,17 @@ class HomeDataModule(L.LightningDataModule):
             max_agents=self.max_agents,
             num_future=self.num_future,
             augmentation=self.augmentation if augment else None,
+            seed=self.resolved_seed() if augment else 0,
         )
 
     def _loader(self, split: str, train: bool) -> DataLoader:
+        """Train: a fresh order and augmentation each epoch (:class:`EpochSampler`, whose
+        ``set_epoch`` Lightning calls); val / test: in order, never augmented."""
+        ds = self.dataset(split, augment=train)
         return DataLoader(
-            self.dataset(split, augment=train),
+            ds,
             batch_size=self.batch_size,
-            shuffle=train,
+            sampler=EpochSampler(len(ds), self.resolved_seed()) if train else None,
             drop_last=train,
             num_workers=self.num_workers,
             collate_fn=collate,

@@ -42,7 +42,9 @@ class CachedSampleDataset(Dataset[dict[str, Any]]):
         rasterizer: draws the (C, H, W) uint8 input.
         max_agents: A, rows of the history tensor (target first).
         num_future: T_f of the future tensor (the sample's future is cut or zero-padded).
-        augmentation: train-time augmentation, None for evaluation.
+        augmentation: train-time augmentation, None for evaluation (never augmented).
+        seed: with ``augmentation``, the draws of item ``(epoch, index)`` come from
+            ``(seed, epoch, index)`` (see :mod:`home_lab.data.sampler`).
     """
 
     def __init__(
@@ -52,7 +54,10 @@ class CachedSampleDataset(Dataset[dict[str, Any]]):
         max_agents: int = 32,
         num_future: int = 30,
         augmentation: Augmentation | None = None,
+        seed: int = 0,
     ) -> None:
+        if seed < 0:
+            raise ValueError(f"seed: expected >= 0, got {seed}")
         self.cache_dir = Path(cache_dir)
         paths = sorted(self.cache_dir.glob("shard_*.bin"))
         if not paths:
@@ -69,6 +74,7 @@ class CachedSampleDataset(Dataset[dict[str, Any]]):
         self.max_agents = max_agents
         self.num_future = num_future
         self.augmentation = augmentation
+        self.seed = seed
 
     def __len__(self) -> int:
         return len(self._shard_of)
@@ -77,11 +83,19 @@ class CachedSampleDataset(Dataset[dict[str, Any]]):
         """The decoded (un-augmented) sample at ``index``."""
         return self.shards[self._shard_of[index]].get(int(self._local[index]))
 
-    def __getitem__(self, index: int) -> dict[str, Any]:
+    def __getitem__(self, key: int | tuple[int, int]) -> dict[str, Any]:
+        """Model inputs of one sample (see :meth:`item`), augmented if the dataset augments.
+
+        Args:
+            key: ``(epoch, index)`` as :class:`~home_lab.data.sampler.EpochSampler` yields,
+                or an index alone (epoch 0). The augmentation's draws (rotation, then the
+                rasterizer's channel dropout) come from ``(seed, epoch, index)`` only.
+        """
+        epoch, index = key if isinstance(key, tuple) else (0, key)
         sample = self.sample(index)
         rng = None
         if self.augmentation is not None:
-            rng = np.random.default_rng([torch.initial_seed() % 2**63, index])
+            rng = np.random.default_rng([self.seed, int(epoch), int(index)])
             aug = self.augmentation
             if rng.random() < aug.rotation_p:
                 sample = sample.rotated(

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 from collections import Counter
+from collections.abc import Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -18,6 +18,7 @@ from home_lab.data.cache import VERSION, encode_sample, read_footer, write_shard
 from home_lab.data.errors import DataError
 from home_lab.data.sample import build_sample
 from home_lab.data.sources import SequenceSource
+from home_lab.io import write_json
 
 OnError = Literal["raise", "skip"]
 _MAX_EXAMPLES = 5
@@ -150,31 +151,43 @@ def preprocess_split(
     with Progress(console=console, transient=False) as bar:
         task = bar.add_task(f"preprocess {split}", total=len(items))
         bar.advance(task, sum(len(chunks[i]) for i in stats))
-        if workers <= 1:
-            for i in todo:
-                stats[i] = process_shard(source, chunks[i], paths[i], opts, on_error)
-                bar.advance(task, len(chunks[i]))
-        else:
-            with ProcessPoolExecutor(max_workers=workers) as pool:
-                futs = {
-                    pool.submit(process_shard, source, chunks[i], paths[i], opts, on_error): i
-                    for i in todo
-                }
-                for fut in as_completed(futs):
-                    stats[futs[fut]] = fut.result()
-                    bar.advance(task, len(chunks[futs[fut]]))
+        jobs = [(chunks[i], paths[i]) for i in todo]
+        for k, shard_stats in _process_shards(source, jobs, opts, on_error, workers):
+            stats[todo[k]] = shard_stats
+            bar.advance(task, len(jobs[k][0]))
+    _tally(summary, list(stats.values()))
+    summary.bytes = sum(p.stat().st_size for p in paths)
+    write_json(out_dir / "manifest.json", asdict(summary), sort_keys=False)
+    return summary
+
+
+def _process_shards(
+    source: SequenceSource,
+    jobs: list[tuple[list[Path], Path]],
+    opts: SampleOptions,
+    on_error: OnError,
+    workers: int,
+) -> Iterator[tuple[int, dict[str, Any]]]:
+    """Write one shard per ``(items, path)`` job; yields ``(job, stats)`` as each finishes
+    (in order with one worker, in completion order with several processes)."""
+    if workers <= 1:
+        for k, (items, path) in enumerate(jobs):
+            yield k, process_shard(source, items, path, opts, on_error)
+        return
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        futs = {
+            pool.submit(process_shard, source, items, path, opts, on_error): k
+            for k, (items, path) in enumerate(jobs)
+        }
+        for fut in as_completed(futs):
+            yield futs[fut], fut.result()
+
+
+def _tally(summary: Summary, shard_stats: list[dict[str, Any]]) -> None:
+    """Add the shards' counts (written, skipped by reason, a few examples) to ``summary``."""
     skipped: Counter[str] = Counter()
-    for s in stats.values():
+    for s in shard_stats:
         summary.written += s["written"]
         skipped.update(s["skipped"])
         summary.examples += s["examples"][: _MAX_EXAMPLES - len(summary.examples)]
     summary.skipped = dict(skipped)
-    summary.bytes = sum(p.stat().st_size for p in paths)
-    _write_json(out_dir / "manifest.json", asdict(summary))
-    return summary
-
-
-def _write_json(path: Path, obj: Any) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(obj, indent=2))
-    os.replace(tmp, path)

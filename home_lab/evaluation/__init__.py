@@ -5,24 +5,21 @@ contract shared with the reports, ``kind: evaluation``) with, per sampler label,
 and K = 6 metrics, p-minADE / p-minFDE / brier-minFDE at K = 6, and ``MR_k`` / ``minFDE_k``
 for k = 1..10; the oracle's numbers on the synthetic world; the calibration table and the
 endpoint NLL. See :mod:`home_lab.evaluation.runner` for what is computed and
-:mod:`home_lab.evaluation.sampling` for how the two K of each sampler are obtained.
+:meth:`home_lab.samplers.Sampler.sample_sets` for how the two K of each sampler are obtained.
 """
 
 from home_lab.evaluation.calibration import endpoint_nll, reliability
 from home_lab.evaluation.completion import Completion, kinematic_completion
 from home_lab.evaluation.runner import EvalResult, Evaluator
-from home_lab.evaluation.sampling import SampleSets, sample_sets
 from home_lab.evaluation.submission import write_argoverse1, write_argoverse2
 
 __all__ = [
     "Completion",
     "EvalResult",
     "Evaluator",
-    "SampleSets",
     "endpoint_nll",
     "kinematic_completion",
     "reliability",
-    "sample_sets",
     "write_argoverse1",
     "write_argoverse2",
 ]

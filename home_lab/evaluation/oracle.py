@@ -2,7 +2,7 @@
 
 The oracle knows R re-simulated futures of each val sequence (``<world>/val/oracle.h5``).
 Its heatmap is the density of their endpoints on the model's heatmap grid, in the batch's
-target frame (:func:`home_lab.synth.oracle_eval.endpoint_heatmap`, 1 px Gaussian
+target frame (:func:`home_lab.evaluation.oracle_scoring.endpoint_heatmap`, 1 px Gaussian
 smoothing); the evaluator applies the same samplers to it as to the model's heatmap. The
 oracle's trajectory for a sampled endpoint is its rollout whose endpoint is nearest to it
 (a real future of the world, not a completion), bent linearly in time to end exactly at the
@@ -15,8 +15,8 @@ from __future__ import annotations
 import numpy as np
 import torch
 
+from home_lab.evaluation.oracle_scoring import endpoint_heatmap, to_target_frame
 from home_lab.geometry import Grid
-from home_lab.synth.oracle_eval import endpoint_heatmap, to_target_frame
 from home_lab.types import Batch
 
 

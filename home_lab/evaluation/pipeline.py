@@ -16,17 +16,11 @@ from home_lab.evaluation.calibration import reliability_figure
 from home_lab.evaluation.completion import Completion
 from home_lab.evaluation.oracle import OracleForecaster
 from home_lab.evaluation.runner import EvalResult, Evaluator
-from home_lab.evaluation.setup import (
-    load_completion,
-    load_module,
-    merge_train_config,
-    model_name,
-    train_run_of,
-)
+from home_lab.evaluation.setup import load_completion, load_module, merge_train_config, train_run_of
 from home_lab.evaluation.submission import to_city, write_argoverse1, write_argoverse2
 from home_lab.geometry import Grid
+from home_lab.io import atomic_path, write_json, write_text
 from home_lab.synth.oracle import load_oracle
-from home_lab.train import write_json
 from home_lab.version import code_version
 
 SPLITS = ("train", "val", "test")
@@ -84,14 +78,6 @@ def _batches(loader: DataLoader, limit: int | None, device: torch.device) -> Any
         yield batch
 
 
-def _output_grid(module: Any) -> Grid | None:
-    """The heatmap grid of a heatmap model, else None."""
-    if not module.has_heatmap:
-        return None
-    size = module.model.output_size
-    return Grid(int(size), module.output_resolution_m)
-
-
 def save_predictions(path: Path, result: EvalResult) -> None:
     """``predictions.npz``: ``<label>__<field>`` arrays (see Evaluator._keep)."""
     arrays = {
@@ -99,9 +85,8 @@ def save_predictions(path: Path, result: EvalResult) -> None:
         for label, fields in result.predictions.items()
         for name, parts in fields.items()
     }
-    tmp = path.with_name(path.name + ".tmp.npz")
-    np.savez_compressed(tmp, allow_pickle=False, **arrays)  # type: ignore[arg-type]
-    tmp.replace(path)
+    with atomic_path(path, suffix=".npz") as tmp:
+        np.savez_compressed(tmp, allow_pickle=False, **arrays)  # type: ignore[arg-type]
 
 
 def write_submission(cfg: DictConfig, result: EvalResult, datamodule: Any, run_dir: Path) -> Path:
@@ -135,7 +120,7 @@ def evaluate(cfg: DictConfig, overrides: list[str]) -> dict[str, Any]:
     train_run = _train_config(cfg, overrides)
     run_dir = Path(cfg.run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
-    (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
+    write_text(run_dir / "config.yaml", OmegaConf.to_yaml(cfg, resolve=True))
     module = load_module(cfg, Path(cfg.ckpt_path))
     device = _device(cfg.device)
     module.to(device)
@@ -149,7 +134,7 @@ def evaluate(cfg: DictConfig, overrides: list[str]) -> dict[str, Any]:
         fallback=cfg.completion_fallback,
         pin_endpoint=bool(cfg.get("completion_pin_endpoint", True)),
     )
-    datamodule = instantiate(cfg.datamodule, rasterizer=instantiate(cfg.raster))
+    datamodule = instantiate(cfg.data)
     datamodule.prepare_split(cfg.split)
     loader = DataLoader(
         datamodule.dataset(cfg.split), batch_size=datamodule.batch_size, shuffle=False,
@@ -160,7 +145,7 @@ def evaluate(cfg: DictConfig, overrides: list[str]) -> dict[str, Any]:
         module, completion, sampler, ks=list(ev_cfg.ks), k_max=ev_cfg.k_max,
         probability_radius_m=ev_cfg.probability_radius_m,
         calibration_label=ev_cfg.calibration_label, calibration_bins=ev_cfg.calibration_bins,
-        oracle=_oracle(cfg, _output_grid(module)), keep=keep,
+        oracle=_oracle(cfg, module.forecaster.heatmap_grid), keep=keep,
         exact_curve=bool(ev_cfg.get("exact_curve", False)),
     )  # fmt: skip
     result = evaluator.run(_batches(loader, cfg.limit_batches, device))
@@ -188,7 +173,7 @@ def metrics_json(
         "kind": "evaluation",
         "checkpoint": str(cfg.ckpt_path),
         "train_run": None if train_run is None else str(train_run),
-        "model": model_name(module),
+        "model": module.kind,
         "data": str(OmegaConf.select(cfg, "data.name")),
         "split": str(cfg.split),
         "num_samples": result.num_samples,

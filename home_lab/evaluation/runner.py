@@ -1,7 +1,8 @@
 """One network pass over a split; every sampler on the same heatmaps; metrics per sampler.
 
-For each batch the :class:`Evaluator` runs the model once, then, per sampler label
-(:func:`~home_lab.evaluation.sampling.sample_sets`): completes the K endpoints into
+For each batch the :class:`Evaluator` asks the model for its forecasts once
+(:meth:`~home_lab.lit_module.HomeLitModule.forecasts`: one network pass, every sampler label
+at K and K_max), then, per label: completes the K endpoints into
 trajectories, weights each by the heatmap mass within ``probability_radius_m`` of its
 endpoint, scores the headline metrics (K = 1, 6) and the MR_k / minFDE_k curve
 (k = 1..K_max); for the calibration it records the expected miss of the ``calibration_label``
@@ -22,13 +23,11 @@ import torch
 from home_lab.evaluation.calibration import endpoint_nll, reliability
 from home_lab.evaluation.completion import Completion
 from home_lab.evaluation.oracle import OracleForecaster
-from home_lab.evaluation.sampling import SampleSets, sample_sets
 from home_lab.evaluation.scoring import Scores, curve_values, headline_values
 from home_lab.lit_module import HomeLitModule
-from home_lab.metrics.functional import MISS_THRESHOLD_M
-from home_lab.models.baseline import ConstantVelocityForecaster
+from home_lab.models.forecasts import Forecasts
 from home_lab.samplers import Sampler, endpoint_probabilities
-from home_lab.types import Batch
+from home_lab.types import MISS_THRESHOLD_M, Batch
 
 
 @dataclass
@@ -72,7 +71,7 @@ class Evaluator:
         calibration_bins: equal-width bins of the reliability table.
         oracle: the oracle forecaster (synthetic world), or None.
         keep: labels whose predictions are kept (for submissions / inspection); "*" = all.
-        exact_curve: see :func:`~home_lab.evaluation.sampling.sample_sets`.
+        exact_curve: see :meth:`~home_lab.samplers.Sampler.sample_sets`.
     """
 
     def __init__(
@@ -91,9 +90,10 @@ class Evaluator:
     ) -> None:
         if module.has_heatmap and sampler is None:
             raise ValueError("Evaluator: a heatmap model needs a sampler")
-        if sampler is not None and sampler.k < max(ks):
-            raise ValueError(f"Evaluator: sampler.k = {sampler.k} is below max(ks) = {max(ks)}")
+        if sampler is not None:
+            module.sampler = sampler  # the forecasts of heatmap kinds use it
         self.module, self.completion, self.sampler = module.eval(), completion, sampler
+        self.k = max(ks)
         self.ks, self.k_max, self.radius_m = tuple(ks), k_max, probability_radius_m
         self.calibration_label, self.bins = calibration_label, calibration_bins
         self.oracle, self.keep, self.exact_curve = oracle, tuple(keep), exact_curve
@@ -106,40 +106,32 @@ class Evaluator:
 
     # --- forecasts ------------------------------------------------------------------------
 
-    def _from_heatmap(
-        self, heat: torch.Tensor, history: torch.Tensor, sets: SampleSets
-    ) -> dict[str, Forecast]:
-        out = {}
-        res = self.module.output_resolution_m
-        labels = list(sets.picks)
-        stacked = torch.cat([sets.picks[label] for label in labels], dim=1)  # (B, L * K, 2)
-        sizes = [sets.picks[label].shape[1] for label in labels]
-        trajs = self.completion(history, stacked).split(sizes, dim=1)
-        for label, traj in zip(labels, trajs, strict=True):
-            picks = sets.picks[label]
-            ep = endpoint_probabilities(heat, picks, res, self.radius_m)
-            out[label] = Forecast(picks, traj, ep.prob, sets.curve[label], None, ep.miss)
+    def _complete(self, fc: Forecasts, history: torch.Tensor) -> dict[str, Forecast]:
+        """Trajectories and probabilities of every label of the model's forecasts."""
+        out: dict[str, Forecast] = {}
+        todo = [label for label, f in fc.labels.items() if f.trajectories is None]
+        if todo:  # one completion call for every label that forecasts endpoints only
+            stacked = torch.cat([fc.labels[label].endpoints.float() for label in todo], dim=1)
+            sizes = [fc.labels[label].endpoints.shape[1] for label in todo]
+            done = dict(
+                zip(todo, self.completion(history, stacked).split(sizes, dim=1), strict=True)
+            )
+        for label, f in fc.labels.items():
+            traj = f.trajectories if f.trajectories is not None else done[label]
+            prob, miss = f.prob, None
+            if fc.heatmap is not None and fc.grid is not None:
+                ep = endpoint_probabilities(
+                    fc.heatmap, f.endpoints, fc.grid.resolution_m, self.radius_m
+                )
+                prob, miss = (ep.prob if prob is None else prob), ep.miss
+            assert prob is not None, f"label {label}: no probabilities and no heatmap"
+            out[label] = Forecast(f.endpoints, traj, prob, f.curve, f.curve_prob, miss)
         return out
 
     def model_forecasts(self, batch: Batch) -> tuple[dict[str, Forecast], torch.Tensor | None]:
         """{label: Forecast} of the model on ``batch``, and its heatmap (B, H, W) or None."""
-        model, history = self.module.model, batch.history[:, 0]
-        if isinstance(model, ConstantVelocityForecaster):
-            traj, prob = model(batch.history, batch.agent_mask)
-            return {
-                "constant_velocity": Forecast(traj[:, :, -1], traj, prob, traj[:, :, -1], prob)
-            }, None
-        out = self.module(batch)
-        if out.heatmap_logits is None:
-            assert out.endpoints is not None
-            ends, prob = out.endpoints.float(), out.mode_probabilities
-            traj = self.completion(history, ends)
-            return {"regression": Forecast(ends, traj, prob, ends, prob)}, None
-        assert self.sampler is not None
-        heat = out.heatmap.float()
-        return self._from_heatmap(
-            heat, history, sample_sets(self.sampler, heat, self.k_max, self.exact_curve)
-        ), heat
+        fc = self.module.forecasts(batch, self.k, self.k_max, self.exact_curve)
+        return self._complete(fc, batch.history[:, 0]), fc.heatmap
 
     def oracle_forecasts(self, batch: Batch) -> tuple[torch.Tensor, dict[str, Forecast]]:
         """(B,) bool known samples and the oracle's {label: Forecast} on them."""
@@ -148,7 +140,7 @@ class Evaluator:
         if not known.any():
             return known, {}
         heat = self.oracle.heatmaps(local)
-        sets = sample_sets(self.sampler, heat, self.k_max, self.exact_curve)
+        sets = self.sampler.sample_sets(heat, self.k, self.k_max, self.exact_curve)
         out = {}
         for label, picks in sets.picks.items():
             ep = endpoint_probabilities(heat, picks, self.sampler.resolution_m, self.radius_m)
@@ -203,7 +195,7 @@ class Evaluator:
     @torch.no_grad()
     def step(self, batch: Batch) -> None:
         """Evaluate one batch."""
-        ok = batch.has_future.bool() & batch.future_valid[:, -1].bool()
+        ok = batch.labelled
         fut = batch.future.float()
         fc, heat = self.model_forecasts(batch)
         self._score(self.scores, fc, ok, fut)
@@ -215,8 +207,9 @@ class Evaluator:
             miss = (cal.ends - fut[:, None, -1]).norm(dim=-1).min(dim=1).values > MISS_THRESHOLD_M
             self.expected.append(cal.expected_miss[ok].double().cpu().numpy())
             self.observed.append(miss[ok].double().cpu().numpy())
-            res = self.module.output_resolution_m
-            self.nll.append(endpoint_nll(heat[ok], fut[ok][:, -1], res).cpu().numpy())
+            grid = self.module.forecaster.heatmap_grid
+            assert grid is not None
+            self.nll.append(endpoint_nll(heat[ok], fut[ok][:, -1], grid.resolution_m).cpu().numpy())
         if self.oracle is not None:  # the oracle works on the host
             known, ofc = self.oracle_forecasts(batch)
             self._score(self.oracle_scores, ofc, ok.cpu()[known], fut.cpu()[known])
@@ -227,7 +220,7 @@ class Evaluator:
         for batch in batches:
             self.step(batch)
             n += len(batch)
-            n_ok += int((batch.has_future.bool() & batch.future_valid[:, -1].bool()).sum().item())
+            n_ok += int(batch.labelled.sum().item())
         cal = None
         if self.expected:
             cal = reliability(

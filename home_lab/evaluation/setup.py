@@ -1,10 +1,10 @@
 """From a composed evaluation config to the objects the evaluator needs.
 
 The training run's ``config.yaml`` (next to ``checkpoints/``) is the authority on what the
-checkpoint is: :func:`merge_train_config` copies its ``data``, ``raster``, ``model``,
-``backbone`` and ``head`` sections into the evaluation config, except those the user set on
-the command line (a command-line ``model=`` / ``head=`` / ``backbone=`` keeps all three of
-the evaluation config's own).
+checkpoint is: :func:`merge_train_config` copies its ``data``, ``raster`` and ``model``
+sections (resolved: the network's sizes, backbone and head are inside ``model``) into the
+evaluation config, except those the user set on the command line (a command-line ``model=`` /
+``head=`` / ``backbone=`` / ``preset=`` keeps the evaluation config's own model).
 """
 
 from __future__ import annotations
@@ -13,18 +13,15 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Final
 
-import torch
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
-from home_lab.lit_module import HomeLitModule, check_state_dict, describe
-from home_lab.models.baseline import ConstantVelocityForecaster
+from home_lab.checkpoints import load_checkpoint, read_checkpoint
+from home_lab.lit_module import HomeLitModule
 from home_lab.models.completion import TrajectoryCompletion
-from home_lab.models.heads import HeatmapHead, RegressionHead, ScalarBottleneckHead
-from home_lab.models.home import HomeModel
 
-INHERITED: Final = ("data", "raster", "model", "backbone", "head")
-MODEL_GROUPS: Final = ("model", "backbone", "head")
+INHERITED: Final = ("data", "raster", "model")
+MODEL_GROUPS: Final = ("model", "backbone", "head", "preset")
 
 
 def train_run_of(ckpt_path: Path) -> Path | None:
@@ -38,6 +35,16 @@ def chosen_keys(overrides: Sequence[str]) -> set[str]:
     return {o.lstrip("+~").split("=")[0].split(".")[0].split("@")[0] for o in overrides}
 
 
+def _changes_model(overrides: Sequence[str]) -> bool:
+    """Whether an override picks or edits the network: ``model=``, ``head=``, ``backbone=``,
+    ``preset=`` or a value under them (``preset.world.*``, the world's size, does not)."""
+    for o in overrides:
+        key = o.lstrip("+~").split("=")[0].split("@")[0]
+        if key.split(".")[0] in MODEL_GROUPS and not key.startswith("preset.world"):
+            return True
+    return False
+
+
 def merge_train_config(
     cfg: DictConfig, train_cfg: DictConfig, overrides: Sequence[str]
 ) -> list[str]:
@@ -47,36 +54,37 @@ def merge_train_config(
         The keys copied.
     """
     chosen = chosen_keys(overrides)
-    skip = set(MODEL_GROUPS) if chosen & set(MODEL_GROUPS) else set()
+    skip = {"model"} if _changes_model(overrides) else set()
     copied = []
     OmegaConf.set_struct(cfg, False)
     for key in INHERITED:
         if key in chosen or key in skip or key not in train_cfg:
             continue
+        if key == "model" and "net" not in train_cfg.model:
+            raise ValueError(
+                "train_config: this run's config.yaml predates the wiring redesign (its "
+                "`model` is the network, not the LightningModule). Evaluate it with the "
+                "matching options on the command line (e.g. head=heatmap), or pass "
+                "train_config=null; its checkpoint loads as it is."
+            )
         cfg[key] = train_cfg[key]
         copied.append(key)
     return copied
 
 
 def load_module(cfg: DictConfig, ckpt_path: Path) -> HomeLitModule:
-    """Instantiate ``cfg.module`` and load the checkpoint's weights (constant velocity: none)."""
-    module: HomeLitModule = instantiate(cfg.module)
-    if isinstance(module.model, ConstantVelocityForecaster) and not Path(ckpt_path).exists():
-        return module.eval()
-    if not Path(ckpt_path).is_file():
-        raise FileNotFoundError(f"ckpt_path: checkpoint file not found: {ckpt_path}")
-    ckpt = torch.load(ckpt_path, map_location="cpu", weights_only=True)
-    if "state_dict" not in ckpt:
-        raise ValueError(f"{ckpt_path}: not a Lightning checkpoint (no 'state_dict')")
-    check_state_dict(ckpt, module.state_dict(), describe(module.model))
-    module.load_state_dict(ckpt["state_dict"])
-    return module.eval()
+    """Instantiate ``cfg.model`` and load the checkpoint's weights (no parameters: none)."""
+    module: HomeLitModule = instantiate(cfg.model)
+    if not any(True for _ in module.parameters()) and not Path(ckpt_path).exists():
+        return module.eval()  # the constant-velocity baseline needs no checkpoint
+    load_checkpoint(module, ckpt_path)
+    return module
 
 
 def load_completion(
     ckpt_path: Path | None, history_steps: int, future_steps: int
 ) -> TrajectoryCompletion | None:
-    """The completion MLP of a ``model=completion`` training checkpoint, or None.
+    """The completion network of an ``experiment=completion`` training checkpoint, or None.
 
     Its architecture comes from that run's ``config.yaml`` when present, else from the
     paper's sizes with ``history_steps`` / ``future_steps``.
@@ -84,36 +92,20 @@ def load_completion(
     if ckpt_path is None:
         return None
     path = Path(ckpt_path)
-    if not path.is_file():
-        raise FileNotFoundError(f"completion_ckpt: checkpoint file not found: {path}")
+    ckpt = read_checkpoint(path, "completion_ckpt")
     run = train_run_of(path)
     if run is not None:
         model_cfg = OmegaConf.load(run / "config.yaml").model
-        model = instantiate(model_cfg)
+        net = instantiate(model_cfg.get("net", model_cfg))
     else:
-        model = TrajectoryCompletion(history_steps=history_steps, future_steps=future_steps)
-    if not isinstance(model, TrajectoryCompletion):
-        raise ValueError(f"completion_ckpt: {path} was trained with {type(model).__name__}")
-    state = torch.load(path, map_location="cpu", weights_only=True).get("state_dict", {})
-    own = {k.removeprefix("model."): v for k, v in state.items() if k.startswith("model.")}
+        net = TrajectoryCompletion(history_steps=history_steps, future_steps=future_steps)
+    if getattr(net, "kind", None) != "completion":
+        raise ValueError(f"completion_ckpt: {path} was trained with {type(net).__name__}")
+    own = {k.removeprefix("net."): v for k, v in ckpt["state_dict"].items() if k.startswith("net.")}
     try:
-        model.load_state_dict(own)
+        net.load_state_dict(own)
     except RuntimeError as err:
         raise ValueError(
             f"completion_ckpt: {path} does not fit TrajectoryCompletion: {err}"
         ) from err
-    return model.eval()
-
-
-def model_name(module: HomeLitModule) -> str:
-    """heatmap | scalar_bottleneck | regression | constant_velocity | <class name>."""
-    model = module.model
-    if isinstance(model, ConstantVelocityForecaster):
-        return "constant_velocity"
-    head = getattr(model, "head", None) if isinstance(model, HomeModel) else None
-    names = {ScalarBottleneckHead: "scalar_bottleneck", HeatmapHead: "heatmap",
-             RegressionHead: "regression"}  # fmt: skip
-    for cls, name in names.items():
-        if isinstance(head, cls):
-            return name
-    return type(head or model).__name__
+    return net.eval()

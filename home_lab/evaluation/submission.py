@@ -9,12 +9,12 @@
   to 1 per scenario and track), ``predicted_trajectory_x`` / ``predicted_trajectory_y``
   (lists of T_f floats, city metres).
 
-Both write to ``<name>.tmp`` and rename, so a failed run never leaves a half-written file.
+Both write through :func:`home_lab.io.atomic_path` (a temporary name, then a rename), so a
+failed run never leaves a half-written file.
 """
 
 from __future__ import annotations
 
-import os
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Final
@@ -22,6 +22,8 @@ from typing import Final
 import h5py
 import numpy as np
 import pandas as pd
+
+from home_lab.io import atomic_path
 
 AV1_DATASET: Final = "argoverse_forecasting"
 
@@ -77,13 +79,10 @@ def write_argoverse1(
     rows[..., 0] = ids[:, None, None]
     rows[..., 1:3] = traj_city
     rows[..., 3] = p[:, :, None]
-    tmp = path.with_name(path.name + ".tmp")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with h5py.File(tmp, "w") as f:
+    with atomic_path(path) as tmp, h5py.File(tmp, "w") as f:
         f.create_dataset(AV1_DATASET, data=rows.reshape(-1, 4), compression="gzip")
         f.attrs["rows_per_trajectory"] = t
         f.attrs["trajectories_per_sequence"] = k
-    os.replace(tmp, path)
     return path
 
 
@@ -118,8 +117,6 @@ def write_argoverse2(
             "predicted_trajectory_y": list(traj_city[..., 1].reshape(n * k, -1)),
         }
     )
-    tmp = path.with_name(path.name + ".tmp")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    table.to_parquet(tmp, index=False)
-    os.replace(tmp, path)
+    with atomic_path(path) as tmp:
+        table.to_parquet(tmp, index=False)
     return path

@@ -23,10 +23,10 @@ from typing import NamedTuple
 
 import torch
 
+from home_lab.types import MISS_THRESHOLD_M  # re-exported: the miss threshold (m)
+
 #: Argoverse's floor on the probability in p-minADE / p-minFDE.
 MIN_PROB: float = 0.05
-#: Argoverse's miss threshold (m).
-MISS_THRESHOLD_M: float = 2.0
 
 
 class BestForecast(NamedTuple):

@@ -14,6 +14,11 @@ from collections.abc import Sequence
 import torch
 from torch import nn
 
+from home_lab.geometry import Grid
+from home_lab.models.forecasts import Forecasts, LabelForecast
+from home_lab.samplers import Sampler
+from home_lab.types import Batch
+
 
 class ConstantVelocityForecaster(nn.Module):
     """history (B, A, T_h, 4) -> trajectories (B, K, T_f, 2) metres, probabilities (B, K).
@@ -24,6 +29,9 @@ class ConstantVelocityForecaster(nn.Module):
         velocity_window_steps: how many observed steps back the velocity is measured over.
         speed_factors: one mode per factor (``(1.0,)`` = the plain constant-velocity model).
     """
+
+    kind = "constant_velocity"
+    heatmap_grid: Grid | None = None
 
     def __init__(
         self,
@@ -80,3 +88,20 @@ class ConstantVelocityForecaster(nn.Module):
         K = factors.numel()
         probs = torch.full((v.shape[0], K), 1.0 / K, device=v.device, dtype=v.dtype)
         return traj, probs
+
+    def loss(self, batch: Batch) -> None:
+        """Nothing to train."""
+        return None
+
+    def forecasts(
+        self,
+        batch: Batch,
+        sampler: Sampler | None,
+        k: int,
+        k_max: int | None = None,
+        exact_curve: bool = False,
+    ) -> Forecasts:
+        """Its trajectories, one per speed factor, uniform probabilities."""
+        traj, prob = self(batch.history, batch.agent_mask)
+        ends = traj[:, :, -1]
+        return Forecasts({"constant_velocity": LabelForecast(ends, prob, ends, prob, traj)})

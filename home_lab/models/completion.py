@@ -12,7 +12,12 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from home_lab.geometry import Grid
+from home_lab.losses import completion_loss
+from home_lab.models.forecasts import Forecasts, LabelForecast
 from home_lab.models.history import HISTORY_FEATURES
+from home_lab.samplers import Sampler
+from home_lab.types import Batch
 
 
 class TrajectoryCompletion(nn.Module):
@@ -25,7 +30,13 @@ class TrajectoryCompletion(nn.Module):
         hidden_dim: size of the joint hidden layer (64 in the paper).
         position_scale_m: positions are divided by this on input and multiplied on output.
         pin_endpoint: replace the last predicted position by the given endpoint.
+
+    As a model kind (``completion``) it trains and validates on the ground-truth endpoints:
+    its loss is the ADE of the completed true future, its forecast one trajectory per sample.
     """
+
+    kind = "completion"
+    heatmap_grid: Grid | None = None
 
     def __init__(
         self,
@@ -76,3 +87,24 @@ class TrajectoryCompletion(nn.Module):
         if self.pin_endpoint:
             traj = torch.cat([traj[:, :, :-1], endpoints[:, :, None]], dim=2)
         return traj
+
+    def loss(self, batch: Batch) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        """ADE of the completion of each known true endpoint."""
+        traj = self(batch.history[:, 0], batch.future[:, -1:])[:, 0]  # (B, T_f, 2)
+        valid = batch.future_valid.bool() & batch.labelled[:, None]
+        loss = completion_loss(traj, batch.future, valid)
+        return loss, {"completion": loss}
+
+    def forecasts(
+        self,
+        batch: Batch,
+        sampler: Sampler | None,
+        k: int,
+        k_max: int | None = None,
+        exact_curve: bool = False,
+    ) -> Forecasts:
+        """One trajectory per sample, completed from its true endpoint (label ``completion``)."""
+        traj = self(batch.history[:, 0], batch.future[:, -1:])  # (B, 1, T_f, 2)
+        ends = traj[:, :, -1]
+        prob = torch.ones(ends.shape[:2], device=ends.device)
+        return Forecasts({"completion": LabelForecast(ends, prob, ends, prob, traj)})

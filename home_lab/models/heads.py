@@ -13,8 +13,15 @@ from dataclasses import dataclass
 import torch
 from torch import nn
 
+from home_lab.geometry import Grid
+from home_lab.losses import focal_loss, gaussian_target, regression_losses
 from home_lab.models.decoder import HeatmapDecoder
+from home_lab.models.forecasts import Forecasts, LabelForecast, from_sample_sets
 from home_lab.models.layers import scaled
+from home_lab.samplers import Sampler
+from home_lab.types import Batch
+
+Losses = tuple[torch.Tensor, dict[str, torch.Tensor]]
 
 
 @dataclass
@@ -46,7 +53,38 @@ class HeadOutput:
         return torch.softmax(self.mode_logits.float(), dim=-1)
 
 
-class HeatmapHead(nn.Module):
+class _HeatmapOutput(nn.Module):
+    """Loss and forecasts of the heatmap heads (their ``sigma_m`` and ``output_size``)."""
+
+    kind: str
+    sigma_m: float
+    output_size: int
+
+    def loss(self, out: HeadOutput, batch: Batch, grid: Grid | None) -> Losses:
+        """The paper's focal loss on a ``sigma_m`` Gaussian at each known endpoint."""
+        assert out.heatmap_logits is not None and grid is not None
+        target = gaussian_target(batch.future[:, -1], grid, self.sigma_m)
+        loss = focal_loss(out.heatmap_logits, target, batch.labelled)
+        return loss, {"focal": loss}
+
+    def forecasts(
+        self,
+        out: HeadOutput,
+        grid: Grid | None,
+        sampler: Sampler | None,
+        k: int,
+        k_max: int | None = None,
+        exact_curve: bool = False,
+    ) -> Forecasts:
+        """The sampler's endpoints of the heatmap (every label it returns)."""
+        if sampler is None:
+            raise ValueError(f"a {self.kind} head needs a sampler to forecast (set sampler=...)")
+        heat = out.heatmap.float()  # (B, H, W)
+        sets = sampler.sample_sets(heat, k, k_max, exact_curve)
+        return Forecasts(from_sample_sets(*sets), heat, grid)
+
+
+class HeatmapHead(_HeatmapOutput):
     """Image bottleneck: the decoder runs on the spatial context encoding itself.
 
     Args:
@@ -56,7 +94,10 @@ class HeatmapHead(nn.Module):
         coord: CoordConv in the decoder.
         prior_prob: initial heatmap value.
         width_mult: multiplies every channel count.
+        sigma_m: standard deviation of the training target's Gaussian, metres (paper: 2 m).
     """
+
+    kind = "heatmap"
 
     def __init__(
         self,
@@ -66,8 +107,10 @@ class HeatmapHead(nn.Module):
         coord: bool = True,
         prior_prob: float = 0.01,
         width_mult: float = 1.0,
+        sigma_m: float = 2.0,
     ) -> None:
         super().__init__()
+        self.sigma_m = sigma_m
         self.decoder = HeatmapDecoder(in_channels, decoder_channels, coord, prior_prob, width_mult)
         self.output_size = self.decoder.output_size(encoding_size)
 
@@ -76,7 +119,7 @@ class HeatmapHead(nn.Module):
         return HeadOutput(heatmap_logits=self.decoder(context))
 
 
-class ScalarBottleneckHead(nn.Module):
+class ScalarBottleneckHead(_HeatmapOutput):
     """Scalar bottleneck: global-average-pool the context, map it back to an image, decode.
 
     The pooled (B, C) vector goes through a linear layer to ``bottleneck_channels x S x S``,
@@ -87,9 +130,11 @@ class ScalarBottleneckHead(nn.Module):
         in_channels: context channels C.
         encoding_size: side S of the image the vector is reshaped to.
         bottleneck_channels: channels of that image (before ``width_mult``).
-        decoder_channels, coord, prior_prob: as HeatmapHead.
+        decoder_channels, coord, prior_prob, sigma_m: as HeatmapHead.
         width_mult: multiplies every channel count.
     """
+
+    kind = "scalar_bottleneck"
 
     def __init__(
         self,
@@ -100,8 +145,10 @@ class ScalarBottleneckHead(nn.Module):
         coord: bool = True,
         prior_prob: float = 0.01,
         width_mult: float = 1.0,
+        sigma_m: float = 2.0,
     ) -> None:
         super().__init__()
+        self.sigma_m = sigma_m
         c_b = scaled(bottleneck_channels, width_mult)
         self.shape = (c_b, encoding_size, encoding_size)
         self.fc = nn.Linear(in_channels, c_b * encoding_size * encoding_size)
@@ -126,7 +173,11 @@ class RegressionHead(nn.Module):
         hidden_dims: hidden layer sizes of the MLP (before ``width_mult``).
         position_scale_m: the MLP predicts endpoints in units of this many metres.
         width_mult: multiplies every hidden size.
+        temperature_m: temperature of the classification target (softmax over -d / T), m.
+        classification_weight: weight of the classification loss beside the WTA L1.
     """
+
+    kind = "regression"
 
     def __init__(
         self,
@@ -136,6 +187,8 @@ class RegressionHead(nn.Module):
         hidden_dims: Sequence[int] = (512, 256),
         position_scale_m: float = 10.0,
         width_mult: float = 1.0,
+        temperature_m: float = 1.0,
+        classification_weight: float = 1.0,
     ) -> None:
         super().__init__()
         if num_modes < 1:
@@ -150,9 +203,34 @@ class RegressionHead(nn.Module):
         self.logits = nn.Linear(c, num_modes)
         self.num_modes = num_modes
         self.position_scale_m = position_scale_m
+        self.temperature_m = temperature_m
+        self.classification_weight = classification_weight
 
     def forward(self, context: torch.Tensor) -> HeadOutput:
         """(B, C, S, S) -> HeadOutput with endpoints (B, K, 2) metres and mode_logits (B, K)."""
         h = self.mlp(context.mean(dim=(2, 3)))
         endpoints = self.endpoints(h).view(-1, self.num_modes, 2) * self.position_scale_m
         return HeadOutput(endpoints=endpoints, mode_logits=self.logits(h))
+
+    def loss(self, out: HeadOutput, batch: Batch, grid: Grid | None) -> Losses:
+        """Winner-takes-all L1 + the classification of the modes (known endpoints only)."""
+        assert out.endpoints is not None and out.mode_logits is not None
+        wta, cls = regression_losses(
+            out.endpoints, out.mode_logits, batch.future[:, -1], batch.labelled,
+            self.temperature_m,
+        )  # fmt: skip
+        return wta + self.classification_weight * cls, {"wta_l1": wta, "classification": cls}
+
+    def forecasts(
+        self,
+        out: HeadOutput,
+        grid: Grid | None,
+        sampler: Sampler | None,
+        k: int,
+        k_max: int | None = None,
+        exact_curve: bool = False,
+    ) -> Forecasts:
+        """Its K modes with their probabilities (label ``regression``; metrics keep the top k)."""
+        assert out.endpoints is not None
+        ends, prob = out.endpoints.float(), out.mode_probabilities
+        return Forecasts({"regression": LabelForecast(ends, prob, ends, prob)})

@@ -8,7 +8,7 @@
 
 With the paper's sizes: (B, 45, 224, 224) -> E_raster (B, 512, 14, 14), D = 128, range
 extension to (B, 512, 18, 18), heatmap (B, 1, 288, 288) at the input's 0.5 m/px (+-72 m).
-The output grid is centred on the target like the input grid (:meth:`HomeModel.output_grid`).
+The output grid is centred on the target like the input grid (:attr:`HomeModel.heatmap_grid`).
 The range extension belongs to the encoder here, so every head (regression included, which
 pools it) sees the same encoding.
 """
@@ -20,16 +20,20 @@ from collections.abc import Callable
 import torch
 from torch import nn
 
+from home_lab.geometry import Grid
 from home_lab.models.backbone import RasterBackbone
 from home_lab.models.decoder import RangeExtension
-from home_lab.models.heads import HeadOutput
+from home_lab.models.forecasts import Forecasts
+from home_lab.models.heads import HeadOutput, HeatmapHead, RegressionHead, ScalarBottleneckHead
 from home_lab.models.history import AgentEncoder
 from home_lab.models.interaction import TargetAttention
 from home_lab.models.layers import scaled
-from home_lab.geometry import Grid
+from home_lab.samplers import Sampler
+from home_lab.types import Batch
 
 BackboneFactory = Callable[[int], RasterBackbone]
-HeadFactory = Callable[[int, int], nn.Module]
+OutputHead = HeatmapHead | ScalarBottleneckHead | RegressionHead
+HeadFactory = Callable[[int, int], OutputHead]
 
 
 class HomeModel(nn.Module):
@@ -54,6 +58,7 @@ class HomeModel(nn.Module):
         attention_heads: attention heads.
         coord: CoordConv1d in the agent encoders.
         width_mult: multiplies the agent-encoder and attention sizes.
+        resolution_m: metres per pixel of the input raster and of the output heatmap.
     """
 
     def __init__(
@@ -73,8 +78,10 @@ class HomeModel(nn.Module):
         attention_heads: int = 1,
         coord: bool = True,
         width_mult: float = 1.0,
+        resolution_m: float = 0.5,
     ) -> None:
         super().__init__()
+        self.resolution_m = resolution_m
         self.backbone = backbone(in_channels)
         self.in_channels = in_channels
         self.input_size = input_size
@@ -100,12 +107,33 @@ class HomeModel(nn.Module):
         size = getattr(self.head, "output_size", None)
         return int(size) if size is not None else None
 
-    def output_grid(self, input_resolution_m: float) -> Grid:
-        """The heatmap's grid: same resolution as the input, centred on the target."""
+    @property
+    def kind(self) -> str:
+        """heatmap | scalar_bottleneck | regression: the head's kind."""
+        return str(self.head.kind)
+
+    @property
+    def heatmap_grid(self) -> Grid | None:
+        """The heatmap's grid (the input's resolution, centred on the target), or None."""
         size = self.output_size
-        if size is None:
-            raise ValueError("this model's head outputs no heatmap, so it has no output grid")
-        return Grid(size, input_resolution_m)
+        return None if size is None else Grid(size, self.resolution_m)
+
+    def loss(self, batch: Batch) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        """The head's training loss on ``batch`` and its named parts."""
+        out = self(batch.raster, batch.history, batch.agent_mask)
+        return self.head.loss(out, batch, self.heatmap_grid)
+
+    def forecasts(
+        self,
+        batch: Batch,
+        sampler: Sampler | None,
+        k: int,
+        k_max: int | None = None,
+        exact_curve: bool = False,
+    ) -> Forecasts:
+        """The head's forecasts of ``batch`` (:class:`~home_lab.models.forecasts.Forecaster`)."""
+        out = self(batch.raster, batch.history, batch.agent_mask)
+        return self.head.forecasts(out, self.heatmap_grid, sampler, k, k_max, exact_curve)
 
     def context(
         self, raster: torch.Tensor, history: torch.Tensor, agent_mask: torch.Tensor

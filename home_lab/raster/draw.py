@@ -9,8 +9,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from home_lab.raster.channels import heading_to_rgb
 from home_lab.geometry import Grid, pixels_to_mask_affine, to_cv_fixed_point
+from home_lab.raster.channels import heading_to_rgb
 from home_lab.types import Polylines
 
 

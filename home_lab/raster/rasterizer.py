@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from home_lab.geometry import Grid, to_cv_fixed_planes
 from home_lab.raster.agents import HISTORY_HEADING_KEY, box_corner_planes, motion_headings
 from home_lab.raster.channels import (
     BOUNDARIES,
@@ -28,7 +29,6 @@ from home_lab.raster.draw import (
     draw_drivable,
     draw_polylines,
 )
-from home_lab.geometry import Grid, to_cv_fixed_planes
 from home_lab.types import AgentSample
 
 

@@ -7,6 +7,8 @@
   II and III in its layout with bold best values, and the paper's values beside them;
 * :mod:`~home_lab.reporting.figures`: trade-off, modalities, calibration, training curves;
   :mod:`~home_lab.reporting.qualitative`: raster + heatmap + endpoints + ground truth panels;
+  :mod:`~home_lab.reporting.raster_picture`: the raster input as a picture
+  (``python -m home_lab.viz``);
 * :mod:`~home_lab.reporting.readme` / :mod:`~home_lab.reporting.build`: the README and
   :func:`~home_lab.reporting.build.build_report`, the one call that writes it all;
 * :mod:`~home_lab.reporting.job_status`: the Hydra callback the sweep configs install.

@@ -11,6 +11,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from home_lab.io import write_text
 from home_lab.reporting import figures as figs
 from home_lab.reporting.cells import pick_runs
 from home_lab.reporting.collect import RunRecord, collect_runs
@@ -29,8 +30,11 @@ class Report:
     records: list[RunRecord]
 
 
-def qualitative(records: Sequence[RunRecord], out: Path, scenes: Sequence[int]) -> figs.Figure:
-    """The qualitative panels of the first heatmap training run with a checkpoint."""
+def qualitative(
+    records: Sequence[RunRecord], out: Path, scenes: Sequence[int], scene: Path | None = None
+) -> figs.Figure:
+    """The qualitative panels of the first heatmap training run with a checkpoint (its
+    validation ``scenes``, and the Argoverse 2 scenario folder ``scene`` when given)."""
     from home_lab.reporting.qualitative import qualitative_figure
 
     runs = [r for r in pick_runs(records, "heatmap", HEATMAP_SWEEPS) if r.kind == "train"]
@@ -38,7 +42,7 @@ def qualitative(records: Sequence[RunRecord], out: Path, scenes: Sequence[int]) 
     if not runs:
         return figs.Figure("qualitative", None, "no heatmap training run with a checkpoint")
     try:
-        path = qualitative_figure(runs[0].path, out, scenes)
+        path = qualitative_figure(runs[0].path, out, scenes, scene)
     except (OSError, ValueError, KeyError, RuntimeError) as exc:
         return figs.Figure("qualitative", None, f"{runs[0].label()}: {type(exc).__name__}: {exc}")
     return figs.Figure("qualitative", path, None, (runs[0].label(),))
@@ -50,6 +54,7 @@ def build_report(
     with_qualitative: bool = True,
     scenes: Sequence[int] = (0, 1, 2),
     report_cmd: str = "python -m home_lab.report",
+    qualitative_scene: Path | None = None,
 ) -> Report:
     """Collect the runs under ``roots`` and write every table, figure and the README to ``out``.
 
@@ -59,6 +64,8 @@ def build_report(
         with_qualitative: draw the qualitative panels (loads one heatmap checkpoint).
         scenes: validation scene indices of the qualitative panels.
         report_cmd: the command recorded in the README.
+        qualitative_scene: an Argoverse 2 scenario folder drawn beside those scenes (e.g. the
+            real sample scene ``tests/fixtures/av2_sample/<id>`` of a checkout); None: none.
     """
     out.mkdir(parents=True, exist_ok=True)
     records = collect_runs(list(roots))
@@ -72,10 +79,8 @@ def build_report(
         figs.training_figure(records, out),
     ]
     if with_qualitative:
-        figures.append(qualitative(records, out, scenes))
+        figures.append(qualitative(records, out, scenes, qualitative_scene))
     text = render_readme(tables, markdown, figures, records, report_cmd, version, out)
     readme = out / "README.md"
-    tmp = readme.with_name(readme.name + ".tmp")
-    tmp.write_text(text)
-    tmp.replace(readme)
+    write_text(readme, text)
     return Report(readme, tables, figures, records)

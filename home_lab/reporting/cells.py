@@ -67,6 +67,12 @@ def pick_runs(
     return pool
 
 
+def unattributed(records: Sequence[RunRecord], sweeps: Sequence[str]) -> list[RunRecord]:
+    """Failed or incomplete runs of ``sweeps`` whose model kind is unknown (no metrics.json):
+    they may be the runs a row misses."""
+    return [r for r in units(records) if not r.ok and r.model == "unknown" and r.sweep in sweeps]
+
+
 def newest_sweep(runs: Sequence[RunRecord]) -> list[RunRecord]:
     """The runs of the most recent Hydra sweep folder among ``runs`` (a re-run of a sweep
     replaces the older one instead of being averaged with it as if it were more seeds)."""

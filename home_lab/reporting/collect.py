@@ -4,28 +4,26 @@ A run directory is any folder holding a ``metrics.json`` (training or evaluation
 ``home_lab.train`` and ``home_lab.evaluate``), a ``job_status.json`` (written by the sweep
 configs' Hydra callback) or a Hydra ``.hydra/config.yaml``. Reports read only these files: the
 runs' ``metrics.json``, their configs and job status; never a checkpoint.
+
+The model kind of a run is the ``"model"`` field of its ``metrics.json`` (one of
+:data:`MODEL_KINDS`); a run without one (a failed job, an older run) is ``"unknown"``.
 """
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Final
 
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig, ListConfig, OmegaConf
+from omegaconf.errors import OmegaConfBaseException
 
+from home_lab.io import read_json
 from home_lab.reporting.job_status import STATUS_FILE
 
-HEAD_NAMES = {
-    "HeatmapHead": "heatmap",
-    "ScalarBottleneckHead": "scalar_bottleneck",
-    "RegressionHead": "regression",
-}
-MODEL_NAMES = {
-    "ConstantVelocityForecaster": "constant_velocity",
-    "TrajectoryCompletion": "completion",
-}
+#: The ``"model"`` values of ``metrics.json`` the tables and figures know.
+MODEL_KINDS: Final = ("heatmap", "scalar_bottleneck", "regression", "completion",
+                      "constant_velocity")  # fmt: skip
 
 
 class ReportError(ValueError):
@@ -86,9 +84,9 @@ class RunRecord:
 
 def _read_json(path: Path) -> dict[str, Any]:
     try:
-        obj = json.loads(path.read_text())
-    except json.JSONDecodeError as exc:
-        raise ReportError(f"{path}: not valid JSON ({exc})") from exc
+        obj = read_json(path)
+    except ValueError as exc:
+        raise ReportError(str(exc)) from exc
     if not isinstance(obj, dict):
         raise ReportError(f"{path}: expected a JSON object at the top level")
     return obj
@@ -105,27 +103,33 @@ def _load_config(run: Path) -> DictConfig | None:
     return None
 
 
-def _class_name(node: Any) -> str:
-    target = node.get("_target_", "") if isinstance(node, DictConfig) else ""
-    return str(target).rsplit(".", 1)[-1]
+def _find(node: Any, key: str) -> Any:
+    """The first value of ``key`` in a config subtree (depth first, interpolations resolved;
+    a value that does not resolve outside its Hydra job is skipped), None if absent."""
+    if isinstance(node, DictConfig):
+        items: list[Any] = list(node.keys())
+    elif isinstance(node, ListConfig):
+        items = list(range(len(node)))
+    else:
+        return None
+    for k in items:
+        try:
+            child = node[k]
+        except OmegaConfBaseException:
+            continue
+        found = child if k == key else _find(child, key)
+        if found is not None:
+            return found
+    return None
 
 
 def describe_config(cfg: DictConfig) -> dict[str, Any]:
-    """Model name, regression K, data name, seed and sweep name of a (raw) run config."""
-    model_cfg = cfg.get("model")
-    model = MODEL_NAMES.get(_class_name(model_cfg), "unknown")
-    num_modes = None
-    if model == "unknown" and isinstance(model_cfg, DictConfig):
-        head = model_cfg.get("head")
-        head_cfg = cfg.get("head") if not isinstance(head, DictConfig) else head
-        model = HEAD_NAMES.get(_class_name(head_cfg), "unknown")
-        if model == "regression" and isinstance(head_cfg, DictConfig):
-            num_modes = int(head_cfg.get("num_modes", 6))
+    """Regression K (``num_modes`` under ``model``), data name, seed and sweep of a run config."""
+    num_modes = _find(cfg.get("model"), "num_modes")
     data = cfg.get("data")
     seed = cfg.get("seed")
     return {
-        "model": model,
-        "num_modes": num_modes,
+        "num_modes": int(num_modes) if isinstance(num_modes, int) else None,
         "data": str(data.get("name", "unknown")) if isinstance(data, DictConfig) else "unknown",
         "seed": int(seed) if isinstance(seed, int) else None,
         "sweep": cfg.get("sweep_name"),
@@ -158,8 +162,12 @@ def read_run(run: Path) -> RunRecord:
     if cfg is not None:
         for key, value in describe_config(cfg).items():
             setattr(rec, key, value)
+    rec.model = str(metrics.get("model", "unknown"))
+    if rec.model != "regression":
+        rec.num_modes = None
+    if isinstance(metrics.get("num_modes"), int):
+        rec.num_modes = int(metrics["num_modes"])
     if kind == "evaluation":
-        rec.model = str(metrics.get("model", rec.model))
         rec.data = str(metrics.get("data", rec.data))
         rec.git = str(metrics.get("git", "unknown"))
         if metrics.get("train_run"):

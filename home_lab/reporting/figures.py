@@ -23,6 +23,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
+from home_lab.io import atomic_path  # noqa: E402
 from home_lab.reporting import paper_values as pv  # noqa: E402
 from home_lab.reporting.cells import cell, pick_runs  # noqa: E402
 from home_lab.reporting.collect import RunRecord  # noqa: E402
@@ -41,10 +42,23 @@ class Figure:
     runs: tuple[str, ...] = ()
 
 
-def _save(fig: plt.Figure, path: Path) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110, bbox_inches="tight")
-    plt.close(fig)
+def save_figure(
+    fig: plt.Figure, path: Path, dpi: int = 110, tight: bool = True, facecolor: str = "white"
+) -> Path:
+    """Write ``fig`` to the PNG ``path`` atomically (parents created) and close it.
+
+    Args:
+        fig: the figure.
+        path: the PNG file.
+        dpi: resolution.
+        tight: crop to the drawn area (``bbox_inches="tight"``).
+        facecolor: background colour.
+    """
+    try:
+        with atomic_path(path, suffix=".png") as tmp:
+            fig.savefig(tmp, dpi=dpi, bbox_inches="tight" if tight else None, facecolor=facecolor)
+    finally:
+        plt.close(fig)
     return path
 
 
@@ -97,7 +111,7 @@ def tradeoff_figure(records: Sequence[RunRecord], out: Path) -> Figure:
         xlabel="minFDE$_6$ (m)", ylabel="MR$_6$ (%)", title="paper: Argoverse 1 test leaderboard"
     )
     note = f"partial: {why}" if why else None
-    return Figure("tradeoff", _save(fig, out / "fig_tradeoff.png"), note, _labels(runs))
+    return Figure("tradeoff", save_figure(fig, out / "fig_tradeoff.png"), note, _labels(runs))
 
 
 def _labels(runs: Sequence[RunRecord]) -> tuple[str, ...]:
@@ -139,7 +153,7 @@ def modalities_figure(records: Sequence[RunRecord], out: Path) -> Figure:
            ylabel="miss rate (%)", xticks=trained)  # fmt: skip
     ax.legend(fontsize=7, ncol=2)
     note = "partial: " + "; ".join(sorted(set(notes))) if notes else None
-    path = _save(fig, out / "fig_modalities.png")
+    path = save_figure(fig, out / "fig_modalities.png")
     return Figure("modalities", path, note, _labels(reg) + _labels(heat))
 
 
@@ -170,7 +184,7 @@ def calibration_figure(records: Sequence[RunRecord], out: Path) -> Figure:
     ax.set(xlabel="expected miss probability (heatmap)", ylabel="observed miss rate",
            xlim=(0, 1), ylim=(0, 1), title=title)  # fmt: skip
     ax.legend(fontsize=8)
-    return Figure("calibration", _save(fig, out / "fig_calibration.png"), None, (ev.label(),))
+    return Figure("calibration", save_figure(fig, out / "fig_calibration.png"), None, (ev.label(),))
 
 
 def read_log(run: RunRecord) -> pd.DataFrame | None:
@@ -206,4 +220,4 @@ def training_figure(records: Sequence[RunRecord], out: Path) -> Figure:
     for a in (ax, bx):
         if a.get_legend_handles_labels()[0]:
             a.legend(fontsize=6)
-    return Figure("training", _save(fig, out / "fig_training.png"), None, _labels(runs))
+    return Figure("training", save_figure(fig, out / "fig_training.png"), None, _labels(runs))

@@ -15,8 +15,6 @@ failed job's cells missing and to print the reason.
 
 from __future__ import annotations
 
-import json
-import os
 import traceback
 from pathlib import Path
 from typing import Any
@@ -25,6 +23,8 @@ from hydra.core.hydra_config import HydraConfig
 from hydra.core.utils import JobReturn, JobStatus
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig
+
+from home_lab.io import write_json
 
 STATUS_FILE = "job_status.json"
 
@@ -59,8 +59,4 @@ class JobStatusCallback(Callback):
             out_dir = str(hydra_cfg.hydra.runtime.output_dir)
         else:  # pragma: no cover - Hydra always sets it for launched jobs
             out_dir = str(HydraConfig.get().runtime.output_dir)
-        path = Path(out_dir) / STATUS_FILE
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(path.name + ".tmp")
-        tmp.write_text(json.dumps(job_status_record(job_return), indent=2))
-        os.replace(tmp, path)
+        write_json(Path(out_dir) / STATUS_FILE, job_status_record(job_return))

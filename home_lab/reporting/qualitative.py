@@ -2,9 +2,10 @@
 
 The one report item that needs a model: it loads a heatmap training run (its resolved
 ``config.yaml`` and best checkpoint), runs it on chosen validation scenes of that run's
-dataset and on the real Argoverse 2 sample scene (cut to the model's history and future
-lengths), samples K endpoints with the run's sampler and draws them as the paper's Fig. 6:
-heatmap in yellow/red, sampled endpoints in blue, ground truth in green.
+dataset and, when given, on an Argoverse 2 scenario folder (e.g. the real sample scene of the
+test fixtures, cut to the model's history and future lengths), samples K endpoints with the
+run's sampler and draws them as the paper's Fig. 6: heatmap in yellow/red, sampled endpoints
+in blue, ground truth in green.
 """
 
 from __future__ import annotations
@@ -22,17 +23,14 @@ import torch  # noqa: E402
 from hydra.utils import instantiate  # noqa: E402
 from omegaconf import DictConfig, OmegaConf  # noqa: E402
 
+from home_lab.checkpoints import load_checkpoint  # noqa: E402
 from home_lab.data.dataset import CachedSampleDataset, collate  # noqa: E402
+from home_lab.geometry import Grid  # noqa: E402
 from home_lab.lit_module import HomeLitModule  # noqa: E402
 from home_lab.raster.channels import ChannelLayout  # noqa: E402
-from home_lab.geometry import Grid  # noqa: E402
+from home_lab.reporting.figures import save_figure  # noqa: E402
+from home_lab.reporting.raster_picture import composite, load_sample  # noqa: E402
 from home_lab.types import AgentSample, Batch  # noqa: E402
-from home_lab.viz import composite  # noqa: E402
-
-AV2_SAMPLE = (
-    Path(__file__).resolve().parents[2]
-    / "tests/fixtures/av2_sample/0a1e6f0a-1817-4a98-b02e-db8c9327d151"
-)
 
 
 def load_module(run_dir: Path) -> tuple[HomeLitModule, DictConfig]:
@@ -46,12 +44,11 @@ def load_module(run_dir: Path) -> tuple[HomeLitModule, DictConfig]:
     best = [c for c in ckpts if c.name != "last.ckpt"] or ckpts
     if not best:
         raise FileNotFoundError(f"{run_dir}/checkpoints: no checkpoint")
-    module = instantiate(cfg.module)
+    module = instantiate(cfg.model)
     if not isinstance(module, HomeLitModule) or not module.has_heatmap:
-        raise ValueError(f"{cfg_path}: module.model must be a HomeModel with a heatmap head")
-    state = torch.load(best[-1], map_location="cpu", weights_only=False)
-    module.load_state_dict(state["state_dict"])
-    return module.eval(), cfg
+        raise ValueError(f"{cfg_path}: model must be a HomeLitModule of a heatmap kind")
+    load_checkpoint(module, best[-1])
+    return module, cfg
 
 
 def trim(sample: AgentSample, num_history: int) -> AgentSample:
@@ -69,15 +66,16 @@ def trim(sample: AgentSample, num_history: int) -> AgentSample:
     )
 
 
-def predict(module: HomeLitModule, batch: Batch) -> tuple[np.ndarray, np.ndarray]:
-    """(B, H, W) heatmaps normalised to sum 1, (B, K, 2) sampled endpoints in metres."""
+def predict(module: HomeLitModule, batch: Batch) -> tuple[np.ndarray, np.ndarray, Grid]:
+    """(B, H, W) heatmaps normalised to sum 1, (B, K, 2) sampled endpoints in metres (the
+    headline sampler's, K = the module's largest validation K) and the heatmap grid."""
     with torch.no_grad():
-        heatmap = module(batch).heatmap.float()  # (B, H, W)
-        assert module.sampler is not None
-        picks = module.sampler(heatmap)
-        endpoints = picks["mr"] if "mr" in picks else next(iter(picks.values()))
+        fc = module.forecasts(batch, max(module.val_ks))
+    if fc.heatmap is None or fc.grid is None:
+        raise ValueError(f"{module.kind} forecasts carry no heatmap")
+    heatmap = fc.heatmap.float()  # (B, H, W)
     heat = heatmap / heatmap.sum(dim=(-2, -1), keepdim=True).clamp_min(1e-12)
-    return heat.numpy(), endpoints.numpy()
+    return heat.numpy(), fc.headline(module.headline_label).endpoints.numpy(), fc.grid
 
 
 def _extent(grid: Grid) -> tuple[float, float, float, float]:
@@ -92,14 +90,13 @@ def draw_panel(
     item: dict,
     heat: np.ndarray,
     endpoints: np.ndarray,
-    module: HomeLitModule,
+    out_grid: Grid,
     raster_grid: Grid,
     layout: ChannelLayout,
     title: str,
 ) -> None:
     """One panel: raster composite, heatmap overlay, endpoints (blue), ground truth (green)."""
     ax.imshow(composite(item["raster"], layout), extent=_extent(raster_grid))
-    out_grid = Grid(heat.shape[-1], module.output_resolution_m)
     rel = heat / max(float(heat.max()), 1e-12)  # (H, W) in [0, 1]
     rgba = plt.get_cmap("autumn_r")(rel)  # yellow (low) to red (high), as the paper
     rgba[..., 3] = np.clip(2.0 * rel, 0.0, 0.9) * (rel > 0.01)
@@ -117,38 +114,33 @@ def draw_panel(
 
 
 def qualitative_figure(
-    run_dir: Path, out: Path, scenes: Sequence[int] = (0, 1, 2), av2: Path | None = AV2_SAMPLE
+    run_dir: Path, out: Path, scenes: Sequence[int] = (0, 1, 2), av2: Path | None = None
 ) -> Path:
-    """Write ``out/fig_qualitative.png``: chosen val scenes and the real AV2 sample scene.
+    """Write ``out/fig_qualitative.png``: chosen val scenes and, optionally, a real AV2 scene.
 
     Args:
         run_dir: a heatmap training run (config.yaml, checkpoints/).
         out: report folder.
         scenes: indices into the run's validation split.
-        av2: the Argoverse 2 sample scenario folder (None: leave it out).
+        av2: an Argoverse 2 scenario folder drawn after them (None: leave it out).
     """
     module, cfg = load_module(run_dir)
-    rasterizer = instantiate(cfg.raster)
-    datamodule = instantiate(cfg.datamodule, rasterizer=rasterizer)
+    datamodule = instantiate(cfg.data)
+    rasterizer = datamodule.rasterizer
     datamodule.prepare_split("val")
     ds: CachedSampleDataset = datamodule.dataset("val")
     chosen = [i for i in scenes if i < len(ds)]
     items = [ds[i] for i in chosen]
     titles = [f"val scene {ds.sample(i).seq_id}" for i in chosen]
-    if av2 is not None and av2.is_dir():
-        from home_lab.viz import load_sample
-
-        sample = trim(load_sample("av2", av2, None, 0), int(cfg.data.num_history))
+    if av2 is not None:
+        if not av2.is_dir():
+            raise FileNotFoundError(f"{av2}: not an Argoverse 2 scenario folder")
+        sample = trim(load_sample("av2", av2, None, 0), int(datamodule.num_history))
         items.append(ds.item(sample))
-        titles.append("real Argoverse 2 sample (2 s history, 3 s future)")
-    heat, endpoints = predict(module, collate(items))
+        titles.append(f"real Argoverse 2 scene {sample.seq_id[:8]} (2 s history, 3 s future)")
+    heat, endpoints, out_grid = predict(module, collate(items))
     fig, axes = plt.subplots(1, len(items), figsize=(3.6 * len(items), 3.6), squeeze=False)
-    raster_grid = Grid(rasterizer.shape[-1], float(cfg.raster.resolution_m))
     for ax, item, h, e, t in zip(axes[0], items, heat, endpoints, titles, strict=True):
-        draw_panel(ax, item, h, e, module, raster_grid, rasterizer.layout, t)
+        draw_panel(ax, item, h, e, out_grid, rasterizer.grid, rasterizer.layout, t)
     axes[0][0].legend(fontsize=6, loc="lower left")
-    path = out / "fig_qualitative.png"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110, bbox_inches="tight")
-    plt.close(fig)
-    return path
+    return save_figure(fig, out / "fig_qualitative.png")

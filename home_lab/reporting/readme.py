@@ -11,8 +11,6 @@ from home_lab.reporting.figures import Figure, tradeoff_points
 from home_lab.reporting.latex import format_value
 from home_lab.reporting.tables import HEATMAP_SWEEPS, TableResult
 
-SWEEP_OF_TABLE = {"table2_output": "table2_output", "table3_sampling": "table3_sampling",
-                  "table1": "table1"}  # fmt: skip
 ORACLE_KEYS = ("minFDE_1", "MR_1", "minFDE_6", "MR_6")
 
 

@@ -11,12 +11,15 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from home_lab.io import write_text
 from home_lab.reporting import paper_values as pv
-from home_lab.reporting.cells import Cell, pick_runs, row
+from home_lab.reporting.cells import Cell, pick_runs, row, unattributed
 from home_lab.reporting.collect import RunRecord
 from home_lab.reporting.latex import Layout, comment_block, escape, format_value, tabular
 
-HEATMAP_SWEEPS = ("table3_sampling", "tradeoff", "table1", "table2_output")
+#: Sweeps whose image-heatmap run the sampling tables and figures read, preferred first
+#: (``sampling`` today; ``table3_sampling``, ``tradeoff``, ``table1``: runs of earlier versions).
+HEATMAP_SWEEPS = ("sampling", "table3_sampling", "tradeoff", "table1", "table2_output")
 
 
 @dataclass(frozen=True)
@@ -141,6 +144,9 @@ def build_table(records: Sequence[RunRecord], spec: TableSpec) -> TableResult:
         cells.append(row(chosen, r.sampler, spec.layout.keys))
         runs.append(chosen)
         reasons = sorted({c.note for c in cells[-1] if c.note})
+        if not chosen:
+            reasons += [f"maybe {u.label()} (model unknown): {u.status}: {u.error}"
+                        for u in unattributed(records, r.sweeps)]  # fmt: skip
         notes += [f"{' '.join(r.heads)}: {why}" for why in reasons]
     return TableResult(spec, cells, runs, notes)
 
@@ -213,9 +219,6 @@ def write_tables(records: Sequence[RunRecord], out: Path, code_version: str) -> 
     results = []
     for spec in TABLES:
         result = build_table(records, spec)
-        path = out / f"{spec.name}.tex"
-        tmp = path.with_name(path.name + ".tmp")
-        tmp.write_text(render_tex(result, code_version))
-        tmp.replace(path)
+        write_text(out / f"{spec.name}.tex", render_tex(result, code_version))
         results.append(result)
     return results

@@ -17,6 +17,7 @@ from home_lab.samplers.samplers import (
     MRSampler,
     NMSSampler,
     Sampler,
+    SampleSets,
 )
 
 __all__ = [
@@ -26,6 +27,7 @@ __all__ = [
     "KMeansSampler",
     "MRSampler",
     "NMSSampler",
+    "SampleSets",
     "Sampler",
     "endpoint_probabilities",
     "fde_sample",

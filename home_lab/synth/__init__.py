@@ -8,14 +8,14 @@ Public API:
   highway) and their packed lane table.
 * :func:`home_lab.synth.sequences.simulate_batch` -- sequences in memory (tracks, snapshot).
 * :func:`home_lab.synth.oracle.rollouts`, :func:`home_lab.synth.oracle.load_oracle` -- the
-  oracle's re-simulated futures and their storage.
-* :mod:`home_lab.synth.oracle_eval` -- oracle heatmap, greedy cover, modes, oracle MR_k /
-  minFDE_k (also with the project's MR sampler), the multimodality report.
+  oracle's re-simulated futures and their storage (scoring forecasts against them is
+  :mod:`home_lab.evaluation.oracle_scoring`).
 
 Modules: ``roads`` / ``cities`` (road network), ``map_writer`` (Argoverse 1 map files),
-``lane_table`` (flat arrays), ``state`` / ``traffic`` (the simulator step, compiled with
-numba) / ``interactions`` (zones and a numpy reference) / ``spawn``, ``sequences``,
-``generate``, ``oracle``, ``oracle_eval``.
+``lane_table`` (flat arrays) / ``lane_packing`` (networks -> table), ``state`` (simulator
+state and random tape), ``traffic/`` (the simulator step, compiled with numba, one file per
+part of the step), ``interactions`` (zones and a numpy reference), ``spawn``, ``sequences``,
+``generate``, ``oracle``.
 """
 
 from typing import Final

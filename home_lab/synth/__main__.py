@@ -10,8 +10,8 @@ from pathlib import Path
 import hydra
 from omegaconf import DictConfig
 
+from home_lab.evaluation.oracle_scoring import format_report, multimodality_report
 from home_lab.synth.generate import generate
-from home_lab.synth.oracle_eval import format_report, multimodality_report
 
 
 @hydra.main(version_base="1.3", config_path="../../conf/synth", config_name="default")

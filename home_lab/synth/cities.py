@@ -110,39 +110,8 @@ def build_grid_city(
         The city's road network.
     """
     net = RoadNetwork(city, city_id)
-    spacing, n = 170.0, 3
-    nodes: list[_Node] = []
-    for iy in range(n):
-        for ix in range(n):
-            xy = np.array([ix * spacing, iy * spacing]) + rng.uniform(-15, 15, 2)
-            net.junction_control.append(bool(rng.random() < 0.3))
-            nodes.append(_Node(xy, junction=len(net.junction_control) - 1))
-    edges: list[tuple[int, int]] = []
-    for iy in range(n):
-        for ix in range(n):
-            i = iy * n + ix
-            if ix + 1 < n:
-                edges.append((i, i + 1))
-            if iy + 1 < n:
-                edges.append((i, i + n))
-    # boundary arms: one per perimeter node, pointing away from the grid centre
-    for i in range(n * n):
-        ix, iy = i % n, i // n
-        if ix in (0, n - 1) or iy in (0, n - 1):
-            out = np.array([np.sign(ix - 1), np.sign(iy - 1)], dtype=float)
-            if abs(out[0]) > 0 and abs(out[1]) > 0:
-                out[rng.integers(2)] = 0.0
-            nodes.append(_Node(nodes[i].xy + out * rng.uniform(110, 140)))
-            edges.append((i, len(nodes) - 1))
-    degree = np.bincount(np.array(edges).ravel(), minlength=len(nodes))
-    for e in rng.permutation(len(edges)):
-        a, b = edges[e]
-        both = nodes[a].junction >= 0 and nodes[b].junction >= 0
-        if both and min(degree[a], degree[b]) > 3 and rng.random() < 0.5:
-            degree[a] -= 1
-            degree[b] -= 1
-            edges[e] = (-1, -1)
-    edges = [e for e in edges if e[0] >= 0]
+    nodes = _grid_junctions(net, rng, spacing_m=170.0, n=3)
+    edges = _thin_out(nodes, _grid_edges(nodes, rng, n=3), rng)
     lanes_of = [int(rng.choice([1, 2, 3], p=[0.45, 0.4, 0.15])) for _ in edges]
     for e, (a, b) in enumerate(edges):
         for v in (a, b):
@@ -158,6 +127,57 @@ def build_grid_city(
             net.paint.discs.append((node.xy, node.radius_m + 1.0))
             _connect_junction(net, node)
     return net
+
+
+def _grid_junctions(
+    net: RoadNetwork, rng: np.random.Generator, spacing_m: float, n: int
+) -> list[_Node]:
+    """The n x n junctions, row after row, jittered by up to 15 m; 30% stop controlled."""
+    nodes: list[_Node] = []
+    for iy in range(n):
+        for ix in range(n):
+            xy = np.array([ix * spacing_m, iy * spacing_m]) + rng.uniform(-15, 15, 2)
+            net.junction_control.append(bool(rng.random() < 0.3))
+            nodes.append(_Node(xy, junction=len(net.junction_control) - 1))
+    return nodes
+
+
+def _grid_edges(nodes: list[_Node], rng: np.random.Generator, n: int) -> list[tuple[int, int]]:
+    """Streets between grid neighbours, then one boundary arm per perimeter junction pointing
+    away from the grid centre (its far end is appended to ``nodes``)."""
+    edges: list[tuple[int, int]] = []
+    for iy in range(n):
+        for ix in range(n):
+            i = iy * n + ix
+            if ix + 1 < n:
+                edges.append((i, i + 1))
+            if iy + 1 < n:
+                edges.append((i, i + n))
+    for i in range(n * n):
+        ix, iy = i % n, i // n
+        if ix in (0, n - 1) or iy in (0, n - 1):
+            out = np.array([np.sign(ix - 1), np.sign(iy - 1)], dtype=float)
+            if abs(out[0]) > 0 and abs(out[1]) > 0:
+                out[rng.integers(2)] = 0.0
+            nodes.append(_Node(nodes[i].xy + out * rng.uniform(110, 140)))
+            edges.append((i, len(nodes) - 1))
+    return edges
+
+
+def _thin_out(
+    nodes: list[_Node], edges: list[tuple[int, int]], rng: np.random.Generator
+) -> list[tuple[int, int]]:
+    """Drop about half of the streets between two junctions that both keep more than three
+    (which makes 3-way junctions), visiting the streets in random order."""
+    degree = np.bincount(np.array(edges).ravel(), minlength=len(nodes))
+    for e in rng.permutation(len(edges)):
+        a, b = edges[e]
+        both = nodes[a].junction >= 0 and nodes[b].junction >= 0
+        if both and min(degree[a], degree[b]) > 3 and rng.random() < 0.5:
+            degree[a] -= 1
+            degree[b] -= 1
+            edges[e] = (-1, -1)
+    return [e for e in edges if e[0] >= 0]
 
 
 def _add_roundabout(net: RoadNetwork, rng: np.random.Generator, centre: np.ndarray) -> None:

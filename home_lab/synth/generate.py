@@ -28,6 +28,7 @@ from typing import Final
 import numpy as np
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
+from home_lab.io import atomic_path
 from home_lab.synth.oracle import OracleWriter, rollouts
 from home_lab.synth.sequences import NUM_STEPS, simulate_batch, write_csv
 from home_lab.synth.traffic import warm_up
@@ -179,25 +180,23 @@ def _write_split(
         for i in range(0, n, chunk)
     ]
     writer: OracleWriter | None = None  # opened after the workers fork
-    meta_tmp = split_root / "synth_meta.csv.tmp"
-    try:
-        with meta_tmp.open("w") as meta:
-            meta.write("seq_id,city,target_off_lane,attempt\n")
-            for res in _results(tasks, workers, seed):
-                meta.writelines(row + "\n" for row in res.meta)
-                if rollouts_r > 0:
-                    if writer is None:
-                        writer = OracleWriter(split_root / "oracle.h5", seed)
-                    for seq_id, city, origin, fut in res.oracle:
-                        writer.add(seq_id, city, origin, fut)
-                advance(len(res.meta))
-    except BaseException:
-        if writer is not None:
-            writer.abort()
-        meta_tmp.unlink(missing_ok=True)
-        raise
-    if rollouts_r > 0 and writer is None:  # an empty split still gets its (empty) file
-        writer = OracleWriter(split_root / "oracle.h5", seed)
-    if writer is not None:
-        writer.close()
-    meta_tmp.replace(split_root / "synth_meta.csv")
+    with atomic_path(split_root / "synth_meta.csv") as meta_tmp:
+        try:
+            with meta_tmp.open("w") as meta:
+                meta.write("seq_id,city,target_off_lane,attempt\n")
+                for res in _results(tasks, workers, seed):
+                    meta.writelines(row + "\n" for row in res.meta)
+                    if rollouts_r > 0:
+                        if writer is None:
+                            writer = OracleWriter(split_root / "oracle.h5", seed)
+                        for seq_id, city, origin, fut in res.oracle:
+                            writer.add(seq_id, city, origin, fut)
+                    advance(len(res.meta))
+            if rollouts_r > 0 and writer is None:  # an empty split still gets its (empty) file
+                writer = OracleWriter(split_root / "oracle.h5", seed)
+            if writer is not None:
+                writer.close()
+        except BaseException:
+            if writer is not None:
+                writer.abort()
+            raise

@@ -58,7 +58,25 @@ def leaders_pairwise(st: SimState, tab: LaneTable) -> tuple[np.ndarray, np.ndarr
         v_lead: (B, V) the leader's speed, m/s (0 when none).
         lead: (B, V) int64 slot of the leader (-1 when none).
     """
-    b, v = st.shape
+    g = _path_gaps(st, tab)
+    for extra in (_fork_gaps(st, tab), _merge_gaps(st, tab)):
+        if extra is not None:
+            g = np.minimum(g, extra)
+    diag = np.arange(st.shape[1])
+    g[:, diag, diag] = np.inf
+    lead = np.argmin(g, axis=-1)
+    gmin = np.take_along_axis(g, lead[..., None], -1)[..., 0].astype(np.float64)
+    has = np.isfinite(gmin)
+    v_lead = np.where(has, np.take_along_axis(st.v, lead, -1), 0.0)
+    len_lead = np.take_along_axis(st.veh_len, lead, -1)
+    gap = np.where(has, gmin - (st.veh_len + len_lead) / 2, np.inf)
+    return gap, v_lead, np.where(has, lead, -1)
+
+
+def _path_gaps(st: SimState, tab: LaneTable) -> np.ndarray:
+    """(B, V, V) float32 distance from vehicle i (axis 1) ahead to vehicle j (axis 2) along
+    i's path: its lane, its next lane (every successor before its decision) and the one
+    after; inf where j blocks none of them (centre to centre, metres)."""
     occ, ghost = occupancy(st, tab)
     any_ghost = bool((ghost >= 0).any())
     rem = tab.length[st.lane] - st.s
@@ -87,32 +105,47 @@ def leaders_pairwise(st: SimState, tab: LaneTable) -> tuple[np.ndarray, np.ndarr
     if undecided.any():
         for k in range(succ.shape[-1]):
             g = np.minimum(g, np.where(on(succ[..., k]), remi + sj, inf))
-    g = np.minimum(g, np.where(on(nxt2), (remi + len_next[:, :, None]) + sj, inf))
-    lane_j = st.lane[:, None, :]
+    return np.minimum(g, np.where(on(nxt2), (remi + len_next[:, :, None]) + sj, inf))
+
+
+def _fork_gaps(st: SimState, tab: LaneTable) -> np.ndarray | None:
+    """(B, V, V) float32 distances to vehicles on a sibling branch of a fork, within
+    :data:`FORK_ZONE_M` of its start (still in the way); None when nobody is that near."""
     near_fork = st.active & (tab.fork_parent[st.lane] >= 0) & (st.s < FORK_ZONE_M)
-    if near_fork.any():  # a sibling branch's vehicle near the fork start is still in the way
-        par_j = np.where(near_fork, tab.fork_parent[st.lane], _NONE_J)[:, None, :]
-        par_i = tab.fork_parent[st.lane][:, :, None]
-        sib = (par_j == par_i) & (par_i >= 0) & (lane_j != st.lane[:, :, None]) & (rel > 0)
-        g = np.minimum(g, np.where(sib, rel, inf))
-        par_n = np.where(nxt_ok, tab.fork_parent[nxt_safe], _NONE_I)[:, :, None]
-        sib_n = (par_j == par_n) & (par_n >= 0) & (lane_j != nxt[:, :, None])
-        g = np.minimum(g, np.where(sib_n, remi + sj, inf))
+    if not near_fork.any():
+        return None
+    nxt_ok = st.next >= 0
+    nxt_safe = np.maximum(st.next, 0)
+    nxt = np.where(nxt_ok, st.next, _NONE_I)
+    rem = tab.length[st.lane] - st.s
+    sj = st.s[:, None, :].astype(np.float32)
+    si, remi = st.s[:, :, None].astype(np.float32), rem[:, :, None].astype(np.float32)
+    rel = sj - si
+    inf = np.float32(np.inf)
+    lane_j = st.lane[:, None, :]
+    par_j = np.where(near_fork, tab.fork_parent[st.lane], _NONE_J)[:, None, :]
+    par_i = tab.fork_parent[st.lane][:, :, None]
+    sib = (par_j == par_i) & (par_i >= 0) & (lane_j != st.lane[:, :, None]) & (rel > 0)
+    g = np.where(sib, rel, inf)
+    par_n = np.where(nxt_ok, tab.fork_parent[nxt_safe], _NONE_I)[:, :, None]
+    sib_n = (par_j == par_n) & (par_n >= 0) & (lane_j != nxt[:, :, None])
+    return np.minimum(g, np.where(sib_n, remi + sj, inf))
+
+
+def _merge_gaps(st: SimState, tab: LaneTable) -> np.ndarray | None:
+    """(B, V, V) float32 gaps at merges (zipper order: the vehicle nearer the shared next lane
+    goes first), within :data:`MERGE_ZONE_M` of it; None when nobody is merging."""
+    rem = tab.length[st.lane] - st.s
+    nxt_ok = st.next >= 0
+    nxt_safe = np.maximum(st.next, 0)
     merging = st.active & nxt_ok & tab.merge_into[nxt_safe] & (rem < MERGE_ZONE_M)
-    if merging.any():  # merges: the vehicle nearer the shared next lane goes first
-        remj = rem[:, None, :].astype(np.float32)
-        idx = np.arange(v)
-        earlier = (remj < remi) | ((remj == remi) & (idx[None, None, :] < idx[None, :, None]))
-        nm_i = np.where(nxt_ok, st.next, _NONE_I)[:, :, None]  # any vehicle behind sees them
-        nm_j = np.where(merging, st.next, _NONE_J)[:, None, :]
-        same_next = (nm_j == nm_i) & (lane_j != st.lane[:, :, None])
-        g = np.minimum(g, np.where(same_next & earlier, remi - remj, inf))
-    diag = np.arange(v)
-    g[:, diag, diag] = inf
-    lead = np.argmin(g, axis=-1)
-    gmin = np.take_along_axis(g, lead[..., None], -1)[..., 0].astype(np.float64)
-    has = np.isfinite(gmin)
-    v_lead = np.where(has, np.take_along_axis(st.v, lead, -1), 0.0)
-    len_lead = np.take_along_axis(st.veh_len, lead, -1)
-    gap = np.where(has, gmin - (st.veh_len + len_lead) / 2, np.inf)
-    return gap, v_lead, np.where(has, lead, -1)
+    if not merging.any():
+        return None
+    remi = rem[:, :, None].astype(np.float32)
+    remj = rem[:, None, :].astype(np.float32)
+    idx = np.arange(st.shape[1])
+    earlier = (remj < remi) | ((remj == remi) & (idx[None, None, :] < idx[None, :, None]))
+    nm_i = np.where(nxt_ok, st.next, _NONE_I)[:, :, None]  # any vehicle behind sees them
+    nm_j = np.where(merging, st.next, _NONE_J)[:, None, :]
+    same_next = (nm_j == nm_i) & (st.lane[:, None, :] != st.lane[:, :, None])
+    return np.where(same_next & earlier, remi - remj, np.float32(np.inf))

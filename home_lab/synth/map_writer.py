@@ -20,12 +20,12 @@ Files written for city ``{C}`` with id ``{I}``:
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 import cv2
 import numpy as np
 
+from home_lab.io import write_bytes
 from home_lab.synth.roads import LANE_WIDTH_M, RoadNetwork
 
 RASTER_MARGIN_M = 30
@@ -112,12 +112,6 @@ def halluc_bbox_table(net: RoadNetwork) -> np.ndarray:
     return np.array(rows, dtype=np.float64)
 
 
-def _atomic_write(path: Path, data: bytes) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_bytes(data)
-    os.replace(tmp, path)
-
-
 def _npy_bytes(arr: np.ndarray) -> bytes:
     import io
 
@@ -151,6 +145,6 @@ def write_map_files(net: RoadNetwork, map_dir: Path) -> list[Path]:
     }
     paths = []
     for name, data in files.items():
-        _atomic_write(map_dir / name, data)
+        write_bytes(map_dir / name, data)
         paths.append(map_dir / name)
     return paths

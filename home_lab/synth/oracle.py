@@ -19,13 +19,14 @@ holding ``future`` (R, 30, 2) float16 metres relative to the group attribute ``o
 
 from __future__ import annotations
 
-import os
+import contextlib
 from pathlib import Path
 from typing import Final
 
 import h5py
 import numpy as np
 
+from home_lab.io import atomic_path
 from home_lab.synth.lane_table import LaneTable
 from home_lab.synth.state import SimState, draw_tape
 from home_lab.synth.traffic import run
@@ -69,11 +70,13 @@ def rollouts(
 
 
 class OracleWriter:
-    """Writes oracle futures to ``path`` atomically (a temporary file renamed on close)."""
+    """Writes oracle futures to ``path`` atomically: into a temporary file beside it
+    (:func:`home_lab.io.atomic_path`), renamed onto ``path`` by :meth:`close`."""
 
     def __init__(self, path: Path, world_seed: int, num_future_steps: int = AV1_FUTURE_STEPS):
         self.path = Path(path)
-        self.tmp = self.path.with_name(self.path.name + ".tmp")
+        self._pending = contextlib.ExitStack()  # holds the atomic_path until close / abort
+        self.tmp = self._pending.enter_context(atomic_path(self.path))
         self.file = h5py.File(self.tmp, "w", libver="latest", track_order=True)
         self.file.attrs.update(
             {"num_future_steps": num_future_steps, "dt_s": 0.1, "world_seed": world_seed,
@@ -91,12 +94,13 @@ class OracleWriter:
     def close(self) -> None:
         """Finish the file and move it into place."""
         self.file.close()
-        os.replace(self.tmp, self.path)
+        self._pending.close()  # atomic_path renames the temporary file onto ``path``
 
     def abort(self) -> None:
         """Drop the partial file."""
         self.file.close()
-        self.tmp.unlink(missing_ok=True)
+        err = RuntimeError(f"{self.path}: oracle file aborted")
+        self._pending.__exit__(type(err), err, None)  # atomic_path removes the temporary file
 
 
 def load_oracle(path: Path) -> dict[str, np.ndarray]:

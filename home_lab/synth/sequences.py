@@ -21,6 +21,7 @@ from typing import Final
 
 import numpy as np
 
+from home_lab.io import write_text
 from home_lab.synth.spawn import spawn_world
 from home_lab.synth.state import MODE_DRIVE, SimState, draw_tape
 from home_lab.synth.traffic import run, track_poses
@@ -237,9 +238,7 @@ def csv_text(rec: SequenceRecord, num_steps: int = NUM_STEPS) -> str:
 
 
 def write_csv(rec: SequenceRecord, folder: Path, num_steps: int = NUM_STEPS) -> Path:
-    """Write ``<folder>/<seq_id>.csv`` (through a temporary name)."""
+    """Write ``<folder>/<seq_id>.csv`` atomically (:func:`home_lab.io.write_text`)."""
     path = folder / f"{rec.seq_id}.csv"
-    tmp = folder / f".{rec.seq_id}.csv.tmp"
-    tmp.write_text(csv_text(rec, num_steps))
-    tmp.replace(path)
+    write_text(path, csv_text(rec, num_steps))
     return path

@@ -56,30 +56,8 @@ def spawn_world(
     lo, hi = int(tab.lane_offset[city]), int(tab.lane_offset[city + 1])
     lanes = np.arange(lo, hi)
     road = lanes[tab.inside_junction[lanes] < 0]
-    forks = lanes[tab.n_succ[lanes] >= 2]
-    if len(forks) and rng.random() < FORK_CENTRE_SHARE:  # centred where routes split
-        c_lane = int(rng.choice(forks))
-        c_s = float(tab.length[c_lane]) * float(rng.uniform(0.3, 1.0))
-    else:
-        w = tab.length[road] / tab.length[road].sum()
-        c_lane = int(rng.choice(road, p=w))
-        c_s = float(rng.uniform(0, tab.length[c_lane]))
-    centre, _ = tab.pose(np.array([c_lane]), np.array([c_s]), np.zeros(1))
-    centre = centre[0]
-    spacing = rng.uniform(22.0, 60.0)
-    # distance of every lane of the city to the centre (min over its vertices), vectorised
-    p0, p1 = int(tab.start[lo]), int(tab.start[hi - 1] + tab.n_points[hi - 1])
-    dist2 = ((tab.points[p0:p1] - centre) ** 2).sum(axis=1)
-    lane_dist2 = np.minimum.reduceat(dist2, tab.start[lo:hi] - p0)
-    near = road[lane_dist2[road - lo] <= SPAWN_RADIUS_M**2]
-    # candidates every spacing x U(0.6, 1.4) along each nearby lane, from a random start
-    length = tab.length[near]
-    per_lane = int(np.ceil(length.max(initial=0.0) / (0.6 * spacing))) + 1
-    steps = spacing * rng.uniform(0.6, 1.4, (len(near), per_lane))
-    steps[:, 0] = rng.uniform(0.0, spacing, len(near))
-    offsets = np.cumsum(steps, axis=1)
-    fits = offsets < (length - 1.0)[:, None]
-    cl, cs = np.broadcast_to(near[:, None], fits.shape)[fits], offsets[fits]
+    centre = _world_centre(tab, lanes, road, rng)
+    cl, cs = _candidates(tab, lo, hi, road, centre, rng)
     st = SimState.empty(1, max_vehicles)
     if len(cl) == 0:
         return st, centre
@@ -101,6 +79,50 @@ def spawn_world(
     st.v[0, :n] = np.where(near_line, 0.0, v_init)  # queued at the junction, no grant yet
     _settle(st, tab, rng)
     return st, centre
+
+
+def _world_centre(
+    tab: LaneTable, lanes: np.ndarray, road: np.ndarray, rng: np.random.Generator
+) -> np.ndarray:
+    """(2,) city metres: on a forking lane (:data:`FORK_CENTRE_SHARE` of worlds), else
+    anywhere on a road lane (not inside a junction) with probability by length."""
+    forks = lanes[tab.n_succ[lanes] >= 2]
+    if len(forks) and rng.random() < FORK_CENTRE_SHARE:  # centred where routes split
+        c_lane = int(rng.choice(forks))
+        c_s = float(tab.length[c_lane]) * float(rng.uniform(0.3, 1.0))
+    else:
+        w = tab.length[road] / tab.length[road].sum()
+        c_lane = int(rng.choice(road, p=w))
+        c_s = float(rng.uniform(0, tab.length[c_lane]))
+    centre, _ = tab.pose(np.array([c_lane]), np.array([c_s]), np.zeros(1))
+    return centre[0]
+
+
+def _candidates(
+    tab: LaneTable,
+    lo: int,
+    hi: int,
+    road: np.ndarray,
+    centre: np.ndarray,
+    rng: np.random.Generator,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Candidate places ``(lane, s)``, (M,) each, on the road lanes of the city's lanes
+    ``lo .. hi - 1`` that come within :data:`SPAWN_RADIUS_M` of ``centre``: one every
+    spacing x U(0.6, 1.4) metres along each lane from a random start, for a spacing drawn
+    per world."""
+    spacing = rng.uniform(22.0, 60.0)
+    # distance of every lane of the city to the centre (min over its vertices), vectorised
+    p0, p1 = int(tab.start[lo]), int(tab.start[hi - 1] + tab.n_points[hi - 1])
+    dist2 = ((tab.points[p0:p1] - centre) ** 2).sum(axis=1)
+    lane_dist2 = np.minimum.reduceat(dist2, tab.start[lo:hi] - p0)
+    near = road[lane_dist2[road - lo] <= SPAWN_RADIUS_M**2]
+    length = tab.length[near]
+    per_lane = int(np.ceil(length.max(initial=0.0) / (0.6 * spacing))) + 1
+    steps = spacing * rng.uniform(0.6, 1.4, (len(near), per_lane))
+    steps[:, 0] = rng.uniform(0.0, spacing, len(near))
+    offsets = np.cumsum(steps, axis=1)
+    fits = offsets < (length - 1.0)[:, None]
+    return np.broadcast_to(near[:, None], fits.shape)[fits], offsets[fits]
 
 
 @njit(cache=True)

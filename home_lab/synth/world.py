@@ -18,7 +18,8 @@ from typing import Final
 import numpy as np
 
 from home_lab.synth.cities import build_grid_city, build_ring_city
-from home_lab.synth.lane_table import LaneTable, build_lane_table
+from home_lab.synth.lane_packing import build_lane_table
+from home_lab.synth.lane_table import LaneTable
 from home_lab.synth.map_writer import rasterize_drivable, write_map_files
 from home_lab.synth.roads import RoadNetwork
 

@@ -8,10 +8,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from home_lab.data.argoverse1 import discover_split, load_maps, read_sequence
-from home_lab.data.argoverse1_map import Argoverse1Map
 from home_lab.data.errors import DataError
 from home_lab.data.sample import build_sample, heading_from_motion
+from home_lab.data.sources.argoverse1 import discover_split, load_maps, read_sequence
+from home_lab.data.sources.argoverse1_map import Argoverse1Map
 from home_lab.types import AgentType, TurnDirection
 
 FIXTURE = Path(__file__).parents[1] / "fixtures" / "av1"

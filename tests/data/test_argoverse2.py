@@ -12,15 +12,15 @@ import pandas as pd
 import pytest
 from matplotlib.path import Path as MplPath
 
-from home_lab.data.argoverse2 import discover_scenarios, load_scenario
-from home_lab.data.argoverse2_lanes import (
+from home_lab.data.errors import DataError
+from home_lab.data.sample import build_sample
+from home_lab.data.sources.argoverse2 import discover_scenarios, load_scenario
+from home_lab.data.sources.argoverse2_lanes import (
     midpoint_centerline,
     midpoint_centerlines,
     resample_polyline,
 )
-from home_lab.data.argoverse2_map import Argoverse2Map
-from home_lab.data.errors import DataError
-from home_lab.data.sample import build_sample
+from home_lab.data.sources.argoverse2_map import Argoverse2Map
 from home_lab.types import AgentSample, AgentType, LocalMap, Scene
 
 FIXTURE = Path(__file__).resolve().parents[1] / "fixtures" / "av2_sample"

@@ -5,16 +5,24 @@ from __future__ import annotations
 import shutil
 from pathlib import Path
 
+import lightning as L
 import numpy as np
 import pytest
 import torch
 
-from home_lab.data.cache import ShardReader, decode_sample, encode_sample, read_footer
+from home_lab.data.cache import (
+    ShardReader,
+    decode_sample,
+    encode_sample,
+    read_footer,
+    write_shard,
+)
 from home_lab.data.datamodule import HomeDataModule
 from home_lab.data.dataset import Augmentation, CachedSampleDataset, collate
 from home_lab.data.errors import DataError
 from home_lab.data.preprocess import SampleOptions, cache_dir_for, preprocess_split
 from home_lab.data.sample import build_sample
+from home_lab.data.sampler import EpochSampler
 from home_lab.data.sources import Argoverse1Source
 from home_lab.raster.rasterizer import Rasterizer
 from home_lab.types import Batch
@@ -100,13 +108,20 @@ def test_preprocess_resumes_after_interruption(tmp_path: Path) -> None:
     assert done == ["shard_00000.bin", "shard_00001.bin"]
     first = (out / done[0]).read_bytes()
     # a crash mid-write leaves a temporary file and maybe a truncated shard: both are redone
-    (out / "shard_00003.bin.tmp").write_bytes(b"partial")
+    (out / ".shard_00003.bin.12345.tmp").write_bytes(b"partial")  # home_lab.io's temporary
     (out / "shard_00004.bin").write_bytes(first[: len(first) // 2])
     bad.write_text(good_text)
     s = preprocess_split(_source(root), "train", tmp_path / "c", opts, shard_size=1)
     assert s.written == 5 and s.shards_reused == 2
     assert (out / done[0]).read_bytes() == first
     assert len(ShardReader(out / "shard_00004.bin")) == 1
+
+
+def test_failed_shard_write_leaves_no_file(tmp_path: Path) -> None:
+    blobs: list = [b"record", "not bytes"]  # the second write fails
+    with pytest.raises(TypeError):
+        write_shard(tmp_path / "shard_00000.bin", blobs, ["1", "2"], {})
+    assert list(tmp_path.iterdir()) == []  # neither the shard nor its temporary file
 
 
 def test_truncated_shard_is_rejected(tmp_path: Path) -> None:
@@ -158,6 +173,91 @@ def test_rotation_augmentation_keeps_distances(datamodule: HomeDataModule) -> No
     )
     angle = np.arctan2(b["future"][-1, 1], b["future"][-1, 0])
     assert 1e-3 < abs(angle) <= np.pi / 4 + 1e-6
+
+
+class _AugmentationRecorder(L.LightningModule):
+    """Records, per (epoch, seq_id), the target's last future point: where the rotation put it."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.w = torch.nn.Parameter(torch.zeros(1))
+        self.seen: dict[tuple[int, str], np.ndarray] = {}
+
+    def training_step(self, batch: Batch, batch_idx: int) -> torch.Tensor:
+        for seq_id, end in zip(batch.seq_id, batch.future[:, -1], strict=True):
+            self.seen[(self.current_epoch, seq_id)] = end.numpy().copy()
+        return self.w.sum() * 0.0
+
+    def configure_optimizers(self) -> torch.optim.Optimizer:
+        return torch.optim.SGD(self.parameters(), lr=0.0)
+
+
+def _augmented_ends(dm: HomeDataModule, num_workers: int, epochs: int = 3, seed: int = 0) -> dict:
+    """Fit ``epochs`` epochs through a real Trainer (which calls the samplers' set_epoch)."""
+    L.seed_everything(seed)
+    dm.num_workers = num_workers  # persistent workers whenever there are workers
+    rec = _AugmentationRecorder()
+    trainer = L.Trainer(
+        max_epochs=epochs, accelerator="cpu", devices=1, logger=False, limit_val_batches=0,
+        enable_checkpointing=False, enable_progress_bar=False, enable_model_summary=False,
+    )  # fmt: skip
+    trainer.fit(rec, datamodule=dm)
+    return rec.seen
+
+
+def test_augmentation_is_drawn_afresh_every_epoch(datamodule: HomeDataModule) -> None:
+    """Issue 11: each epoch rotates a sample by a new angle, reproducibly from the seed, and
+    the same whether the loader has no workers or persistent ones."""
+    datamodule.prepare_data()
+    alone = _augmented_ends(datamodule, num_workers=0)
+    again = _augmented_ends(datamodule, num_workers=0)
+    workers = _augmented_ends(datamodule, num_workers=1)
+    other = _augmented_ends(datamodule, num_workers=0, seed=1)
+    ids = sorted({seq_id for _, seq_id in alone})
+    assert len(ids) == 6 and len(alone) == 3 * 6
+    for seq_id in ids:
+        ends = [alone[(epoch, seq_id)] for epoch in range(3)]
+        for a in range(3):  # the same distance from the origin, rotated by another angle
+            for b in range(a):
+                assert not np.allclose(ends[a], ends[b], atol=1e-3), (seq_id, a, b)
+                assert np.linalg.norm(ends[a]) == pytest.approx(np.linalg.norm(ends[b]), 1e-4)
+    for key, end in alone.items():
+        np.testing.assert_array_equal(again[key], end)  # the same seed: the same draws
+        np.testing.assert_array_equal(workers[key], end)  # whoever loads the sample
+        assert not np.allclose(other[key], end, atol=1e-3)  # another seed, other draws
+
+
+def test_epoch_sampler_orders_and_tags_each_epoch() -> None:
+    a, b = EpochSampler(50, seed=4), EpochSampler(50, seed=4)
+    orders = []
+    for epoch in range(3):
+        a.set_epoch(epoch)
+        b.set_epoch(epoch)
+        items = list(a)
+        assert items == list(b) and {e for e, _ in items} == {epoch}
+        assert sorted(i for _, i in items) == list(range(50))
+        orders.append([i for _, i in items])
+    assert orders[0] != orders[1] != orders[2]
+    assert [i for _, i in EpochSampler(5, shuffle=False)] == [0, 1, 2, 3, 4]
+
+
+def test_epoch_sampler_under_lightnings_distributed_wrapper() -> None:
+    """Under DDP Lightning wraps the train sampler (DistributedSamplerWrapper): the ranks share
+    the epoch's indices without overlap, and set_epoch reaches the tags."""
+    from lightning.fabric.utilities.distributed import DistributedSamplerWrapper
+
+    ranks = [
+        DistributedSamplerWrapper(EpochSampler(10, seed=0), num_replicas=2, rank=r, shuffle=True)
+        for r in range(2)
+    ]
+    for epoch in (0, 3):
+        parts = []
+        for wrapper in ranks:
+            wrapper.set_epoch(epoch)
+            parts.append(list(wrapper))
+        assert {e for part in parts for e, _ in part} == {epoch}
+        idx = [i for part in parts for _, i in part]
+        assert sorted(idx) == list(range(10))  # disjoint and complete (10 = 2 x 5, no padding)
 
 
 def test_dataset_without_cache_says_what_to_do(tmp_path: Path) -> None:

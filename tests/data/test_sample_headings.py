@@ -6,8 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
-from home_lab.data.argoverse2 import load_scenario
 from home_lab.data.sample import build_sample
+from home_lab.data.sources.argoverse2 import load_scenario
 
 AV2 = Path(__file__).parents[1] / "fixtures" / "av2_sample" / "0a1e6f0a-1817-4a98-b02e-db8c9327d151"
 

@@ -43,8 +43,9 @@ def test_regression_entry_ranks_modes_by_probability() -> None:
     cnn = partial(PaperCNN, channels=(8, 16, 16), convs_per_stage=(1, 1, 1))
     head = partial(RegressionHead, num_modes=6, hidden_dims=(16,))
     model = HomeModel(cnn, head, in_channels=C, input_size=SIZE, range_channels=16,
-                      history_conv_channels=8, history_dim=8, attention_dim=8)  # fmt: skip
-    module = HomeLitModule(model, output_resolution_m=1.0)
+                      history_conv_channels=8, history_dim=8, attention_dim=8,
+                      resolution_m=1.0)  # fmt: skip
+    module = HomeLitModule(model)
     ev = Evaluator(module, Completion(None, T_F), None, keep=["*"])
     result = ev.run([batch(0), batch(1)])
     assert set(result.samplers) == {"regression"} and result.calibration is None
@@ -64,17 +65,17 @@ def test_regression_entry_ranks_modes_by_probability() -> None:
 
 
 def test_train_config_supplies_the_model_unless_overridden() -> None:
-    train = OmegaConf.create({"model": {"width_mult": 0.125}, "raster": {"size_px": 64},
-                              "data": {"root": "/d"}, "head": {"x": 1}, "backbone": {"y": 2},
-                              "seed": 5})  # fmt: skip
-    base = {"model": {"width_mult": 0.25}, "raster": {"size_px": 112}, "data": {"root": "/e"},
-            "head": {"x": 0}, "backbone": {"y": 0}, "seed": 0}  # fmt: skip
+    train = OmegaConf.create({"model": {"net": {"width_mult": 0.125}}, "raster": {"size_px": 64},
+                              "data": {"root": "/d"}, "seed": 5})  # fmt: skip
+    base = {"model": {"net": {"width_mult": 0.25}}, "raster": {"size_px": 112},
+            "data": {"root": "/e"}, "seed": 0}  # fmt: skip
     cfg = OmegaConf.create(base)
-    assert merge_train_config(cfg, train, ["ckpt_path=x"]) == list(
-        ("data", "raster", "model", "backbone", "head")
-    )
-    assert cfg.model.width_mult == 0.125 and cfg.raster.size_px == 64 and cfg.seed == 0
+    assert merge_train_config(cfg, train, ["ckpt_path=x"]) == ["data", "raster", "model"]
+    assert cfg.model.net.width_mult == 0.125 and cfg.raster.size_px == 64 and cfg.seed == 0
     cfg = OmegaConf.create(base)
     copied = merge_train_config(cfg, train, ["head=regression", "data.root=/f"])
-    assert copied == ["raster"] and cfg.model.width_mult == 0.25 and cfg.data.root == "/e"
+    assert copied == ["raster"] and cfg.model.net.width_mult == 0.25 and cfg.data.root == "/e"
+    old = OmegaConf.create({"model": {"width_mult": 0.125}})  # before the wiring redesign
+    with pytest.raises(ValueError, match="predates the wiring redesign"):
+        merge_train_config(OmegaConf.create(base), old, [])
     assert chosen_keys(["+a.b=1", "~c", "d=2", "raster@x=y"]) == {"a", "c", "d", "raster"}

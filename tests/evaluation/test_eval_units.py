@@ -12,7 +12,6 @@ import torch
 from home_lab.evaluation.calibration import endpoint_nll, reliability
 from home_lab.evaluation.completion import Completion, kinematic_completion
 from home_lab.evaluation.oracle import OracleForecaster
-from home_lab.evaluation.sampling import sample_sets
 from home_lab.evaluation.scoring import Scores, curve_values, headline_values
 from home_lab.samplers import (
     AllSamplers,
@@ -52,7 +51,7 @@ def test_greedy_samplers_are_prefix_consistent() -> None:
 
 def test_all_sampler_sets_match_the_individual_samplers() -> None:
     heat = mixture(1)
-    sets = sample_sets(AllSamplers(k=6, resolution_m=RES, max_iterations=7), heat, 10, True)
+    sets = AllSamplers(k=6, resolution_m=RES, max_iterations=7).sample_sets(heat, 6, 10, True)
     labels = {"nms", "kmeans", "mr", *(f"fde_L{i}" for i in range(8))}
     assert set(sets.picks) == set(sets.curve) == labels
     assert torch.equal(sets.picks["fde_L0"], sets.picks["mr"])
@@ -64,7 +63,7 @@ def test_all_sampler_sets_match_the_individual_samplers() -> None:
     assert torch.equal(sets.curve["nms"], nms_sample(heat, 10, RES))
     for label in labels:
         assert sets.picks[label].shape == (4, 6, 2) and sets.curve[label].shape == (4, 10, 2)
-    cheap = sample_sets(AllSamplers(k=6, resolution_m=RES, max_iterations=7), heat, 10, False)
+    cheap = AllSamplers(k=6, resolution_m=RES, max_iterations=7).sample_sets(heat, 6, 10, False)
     assert torch.equal(cheap.curve["kmeans"], cheap.picks["kmeans"])
     assert torch.equal(cheap.curve["fde_L5"], sets.picks["fde_L5"])
     assert torch.equal(cheap.curve["mr"], sets.curve["mr"])  # greedy: exact either way
@@ -78,10 +77,15 @@ def test_all_sampler_sets_match_the_individual_samplers() -> None:
 )  # fmt: skip
 def test_single_sampler_sets(sampler: object, label: str) -> None:
     heat = mixture(2)
-    sets = sample_sets(sampler, heat, 10, exact_curve=True)  # type: ignore[arg-type]
+    sets = sampler.sample_sets(heat, 6, 10, exact_curve=True)  # type: ignore[attr-defined]
     assert list(sets.picks) == [label]
     assert torch.allclose(sets.picks[label], sampler(heat)[label])  # type: ignore[operator]
+    assert torch.allclose(sets.curve[label], sampler(heat, 10)[label])  # type: ignore[operator]
     assert sets.curve[label].shape == (4, 10, 2)
+    cheap = sampler.sample_sets(heat, 6, 10)  # type: ignore[attr-defined]
+    greedy = label in ("mr", "nms")  # their 6-point run is the first 6 of the 10-point run
+    assert cheap.curve[label].shape == ((4, 10, 2) if greedy else (4, 6, 2))
+    assert torch.allclose(cheap.picks[label], sets.picks[label])
 
 
 def history(v: np.ndarray, t_h: int = 20, missing_prev: bool = False) -> torch.Tensor:

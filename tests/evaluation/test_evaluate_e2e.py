@@ -34,10 +34,8 @@ def compose_cfg(name: str, overrides: list[str]) -> DictConfig:
 
 def common(root: Path, run: Path) -> list[str]:
     return [
-        f"work_dir={root}", f"run_dir={run}", f"data.root={root}/synth",
-        "data.generate.n_train=8", "data.generate.n_val=8", "data.generate.n_test=3",
-        "data.generate.oracle_rollouts=16", "data.generate.workers=1",
-        "data.preprocess.workers=1", "datamodule.num_workers=0", "datamodule.batch_size=4",
+        "debug=fast", f"work_dir={root}", f"run_dir={run}", f"data.root={root}/synth",
+        "preset.world.n_train=8", "preset.world.n_val=8", "preset.world.n_test=3",
     ]  # fmt: skip
 
 
@@ -46,8 +44,7 @@ def trained(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
     """(world root, checkpoint) of a heatmap model trained for 2 steps, width 1/8."""
     root = tmp_path_factory.mktemp("e2e")
     run = root / "train"
-    extra = ["model.width_mult=0.125", "trainer.max_epochs=1",
-             "+trainer.limit_train_batches=2", "+trainer.enable_progress_bar=false",
+    extra = ["preset.width_mult=0.125", "+trainer.enable_progress_bar=false",
              "+trainer.enable_model_summary=false"]  # fmt: skip
     train(compose_cfg("config", common(root, run) + extra))
     return root, run / "checkpoints" / "last.ckpt"

@@ -28,15 +28,16 @@ def _groups(name: str) -> list[str]:
 def test_expected_options_exist() -> None:
     assert _groups("backbone") == ["paper_cnn", "resnet"]
     assert _groups("head") == ["heatmap", "regression", "scalar_bottleneck"]
-    assert {"home", "home_cpu", "constant_velocity", "completion"} <= set(_groups("model"))
+    assert {"home", "constant_velocity", "completion"} <= set(_groups("model"))
+    assert {"demo", "medium", "paper"} <= set(_groups("preset"))
 
 
 @pytest.mark.parametrize("backbone", _groups("backbone"))
 @pytest.mark.parametrize("head", _groups("head"))
 def test_every_option_instantiates_cpu_preset(backbone: str, head: str) -> None:
-    cfg = _compose([f"backbone={backbone}", f"head={head}", "model=home_cpu"])
-    model = instantiate(cfg.model)
-    assert isinstance(model, HomeModel)
+    cfg = _compose([f"backbone={backbone}", f"head={head}", "model=home", "preset=demo"])
+    model = instantiate(cfg.model).net
+    assert isinstance(model, HomeModel) and model.kind == head
     assert model.backbone.out_channels == 128 and model.encoding_size == 7
     raster = torch.zeros(1, 25, 112, 112, dtype=torch.uint8)  # the raster=cpu layout
     with torch.no_grad():
@@ -46,19 +47,26 @@ def test_every_option_instantiates_cpu_preset(backbone: str, head: str) -> None:
     else:
         assert out.heatmap_logits is not None
         assert out.heatmap_logits.shape == (1, 1, 144, 144)  # 144 / 112 = 288 / 224
-        assert model.output_grid(1.0).extent_m == 144.0
+        assert model.heatmap_grid is not None and model.heatmap_grid.extent_m == 144.0
 
 
 def test_paper_sizes_are_the_config_defaults() -> None:
-    cfg = _compose(["backbone=paper_cnn", "head=heatmap", "model=home"])
-    model = instantiate(cfg.model)
+    cfg = _compose(["backbone=paper_cnn", "head=heatmap", "model=home", "preset=paper"])
+    model = instantiate(cfg.model).net
+    assert model.in_channels == 45 and model.input_size == 224
     assert model.backbone.out_channels == 512 and model.encoding_size == 14
-    assert model.output_size == 288
+    assert model.output_size == 288 and model.heatmap_grid.resolution_m == 0.5
 
 
-def test_baseline_and_completion_configs() -> None:
-    cv = instantiate(_compose(["model=constant_velocity"]).model)
-    assert isinstance(cv, ConstantVelocityForecaster)
-    comp = instantiate(_compose(["model=completion"]).model)
+@pytest.mark.parametrize(
+    ("data", "steps"), [("synth", (20, 30)), ("argoverse2", (50, 60))], ids=["av1-format", "av2"]
+)
+def test_baseline_and_completion_configs(data: str, steps: tuple[int, int]) -> None:
+    """Their history and future lengths follow the data set (no hard-coded 20 / 30 steps)."""
+    t_h, t_f = steps
+    extra = [f"data={data}", "data.root=/nonexistent"]
+    cv = instantiate(_compose(["model=constant_velocity", *extra]).model).net
+    assert isinstance(cv, ConstantVelocityForecaster) and cv.future_steps == t_f
+    comp = instantiate(_compose(["experiment=completion", *extra]).model).net
     assert isinstance(comp, TrajectoryCompletion)
-    assert comp(torch.zeros(2, 20, 4), torch.zeros(2, 6, 2)).shape == (2, 6, 30, 2)
+    assert comp(torch.zeros(2, t_h, 4), torch.zeros(2, 6, 2)).shape == (2, 6, t_f, 2)

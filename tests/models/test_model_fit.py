@@ -5,8 +5,8 @@ from __future__ import annotations
 import pytest
 import torch
 
-from home_lab.losses import focal_loss, gaussian_target, regression_losses
 from home_lab.geometry import Grid
+from home_lab.losses import focal_loss, gaussian_target, regression_losses
 
 
 @pytest.mark.parametrize("head", ["heatmap", "scalar_bottleneck", "regression"])

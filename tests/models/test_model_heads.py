@@ -7,10 +7,10 @@ from functools import partial
 import pytest
 import torch
 
+from home_lab.geometry import PAPER_OUTPUT_GRID
 from home_lab.models.backbone import PaperCNN, ResidualCoordNet
 from home_lab.models.heads import HeatmapHead
 from home_lab.models.home import HomeModel
-from home_lab.geometry import PAPER_OUTPUT_GRID
 
 HEADS = ["heatmap", "scalar_bottleneck", "regression"]
 BACKBONES = ["paper_cnn", "resnet"]
@@ -103,4 +103,4 @@ def test_paper_preset_maps_224_to_288(backbone_cls) -> None:
     assert out.heatmap_logits is not None
     assert out.heatmap_logits.shape == (1, 1, 288, 288)
     assert torch.isfinite(out.heatmap_logits).all()
-    assert model.output_grid(0.5) == PAPER_OUTPUT_GRID
+    assert model.heatmap_grid == PAPER_OUTPUT_GRID

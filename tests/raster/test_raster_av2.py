@@ -22,7 +22,8 @@ SCENARIO = (
 @pytest.fixture(scope="module")
 def sample() -> AgentSample:
     reader = pytest.importorskip(
-        "home_lab.data.argoverse2", reason="the Argoverse 2 reader (home_lab.data.argoverse2)"
+        "home_lab.data.sources.argoverse2",
+        reason="the Argoverse 2 reader (home_lab.data.sources.argoverse2)",
     )
     builder = pytest.importorskip("home_lab.data.sample", reason="home_lab.data.sample")
     if not SCENARIO.is_dir():

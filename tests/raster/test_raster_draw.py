@@ -7,6 +7,11 @@ import colorsys
 import numpy as np
 import pytest
 
+from home_lab.geometry import (
+    Grid,
+    pixels_to_mask_affine,
+    to_cv_fixed_point,
+)
 from home_lab.raster.agents import box_corners
 from home_lab.raster.channels import heading_to_rgb
 from home_lab.raster.draw import (
@@ -17,11 +22,6 @@ from home_lab.raster.draw import (
     draw_centerlines,
     draw_drivable,
     draw_polylines,
-)
-from home_lab.geometry import (
-    Grid,
-    pixels_to_mask_affine,
-    to_cv_fixed_point,
 )
 from home_lab.types import Polylines
 

@@ -9,8 +9,8 @@ import pytest
 from hydra.utils import instantiate
 from omegaconf import OmegaConf
 
-from home_lab.raster.channels import PAPER_LAYOUT, ChannelLayout, heading_to_rgb
 from home_lab.geometry import Grid
+from home_lab.raster.channels import PAPER_LAYOUT, ChannelLayout, heading_to_rgb
 from home_lab.raster.rasterizer import Rasterizer
 from home_lab.types import AgentSample, AgentType, LocalMap, Polylines
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import sys
+from collections.abc import Callable
 from pathlib import Path
 
 import matplotlib.image as mpimg
@@ -9,7 +11,23 @@ import numpy as np
 import pytest
 
 from home_lab.raster.channels import ChannelLayout, heading_to_rgb
-from home_lab.viz import composite, main
+from home_lab.reporting.raster_picture import composite, load_sample
+from home_lab.viz import CONF_DIR, main
+
+FIXTURES = Path(__file__).resolve().parents[1] / "fixtures"
+
+
+@pytest.fixture
+def viz(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> Callable[..., None]:
+    """``python -m home_lab.viz ARGS`` in-process, in a scratch working directory."""
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.delenv("HYDRA_FULL_ERROR", raising=False)
+
+    def run(*args: str) -> None:
+        monkeypatch.setattr(sys, "argv", ["home_lab.viz", *args])
+        main()
+
+    return run
 
 
 def test_composite_colours() -> None:
@@ -31,25 +49,73 @@ def test_composite_colours() -> None:
         composite(image[:5], layout)
 
 
-def test_cli_writes_png(tmp_path: Path) -> None:
-    out = main(["raster", "--preset", "cpu", "--out", str(tmp_path / "x" / "raster.png")])
-    picture = mpimg.imread(out)
+def test_cli_writes_png(viz: Callable[..., None], tmp_path: Path) -> None:
+    viz("raster=cpu", "seed=3", "out=x/raster.png")
+    picture = mpimg.imread(tmp_path / "x" / "raster.png")
     assert picture.shape[:2] == (820, 1800)
     assert picture[..., :3].std() > 0.05  # not blank
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["x"]  # no Hydra output folders
 
 
-def test_cli_errors(tmp_path: Path) -> None:
-    with pytest.raises(ValueError, match="--path"):
-        main(["raster", "--source", "av2", "--out", str(tmp_path / "a.png")])
-    with pytest.raises(FileNotFoundError, match="nope.yaml"):
-        main(["raster", "--config", str(tmp_path / "nope.yaml")])
+def test_cli_raster_overrides_and_yaml(viz: Callable[..., None], tmp_path: Path) -> None:
+    """A raster field on the command line, or a raster yaml of one's own."""
+    viz("raster=cpu", "raster.num_history=4", "raster.history_stride=1", "out=a.png")
+    assert mpimg.imread(tmp_path / "a.png").shape[:2] == (820, 1800)
+    own = tmp_path / "mine.yaml"
+    own.write_text((CONF_DIR / "cpu.yaml").read_text())
+    viz(f"raster_yaml={own}", "out=b.png")
+    assert (tmp_path / "b.png").stat().st_size > 1000
 
 
-def test_cli_reads_argoverse1(tmp_path: Path) -> None:
-    pytest.importorskip("home_lab.data.argoverse1", reason="the Argoverse 1 reader")
-    fixture = Path(__file__).resolve().parents[1] / "fixtures" / "av1"
-    if not (fixture / "val" / "data" / "1.csv").is_file():
-        pytest.skip(f"the Argoverse 1 fixture is missing: {fixture}")
-    args = ["raster", "--source", "av1", "--path", str(fixture / "val" / "data" / "1.csv")]
-    args += ["--map-dir", str(fixture / "map_files"), "--out", str(tmp_path / "av1.png")]
-    assert mpimg.imread(main(args)).shape[:2] == (820, 1800)
+def test_cli_help(viz: Callable[..., None], capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit):
+        viz("--help")
+    text = capsys.readouterr().out
+    for option in ("what=", "source=", "path=", "map_dir=", "raster=", "raster_yaml=", "seed=",
+                   "out="):  # fmt: skip
+        assert option in text, option
+
+
+@pytest.mark.parametrize(
+    ("args", "expected"),
+    [
+        (["source=av2"], "path (the scenario folder or sequence CSV) is required for av2"),
+        (["source=av1", f"path={FIXTURES}/av1/val/data/1.csv"], "map_dir"),
+        (["source=kitti"], "full_key: source"),
+        (["what=map"], "full_key: what"),
+        (["seed=abc"], "full_key: seed"),
+        (["raster_yaml=nope.yaml"], "raster config not found: nope.yaml"),
+        (["raster=nope"], "Could not find 'raster/nope'"),
+        (["colour=red"], "Key 'colour' is not in struct"),
+        (["+colour=red"], "Key 'colour' not in 'VizOptions'"),
+    ],
+    ids=[
+        "av2-no-path",
+        "av1-no-map",
+        "source",
+        "what",
+        "seed",
+        "raster_yaml",
+        "raster",
+        "unknown",
+        "unknown-added",
+    ],  # fmt: skip
+)
+def test_cli_errors_name_the_key(
+    viz: Callable[..., None], args: list[str], expected: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    with pytest.raises(SystemExit) as exit_info:
+        viz(*args, "out=never.png")
+    assert exit_info.value.code == 1
+    assert expected in capsys.readouterr().err
+
+
+def test_load_sample_of_every_source() -> None:
+    av1 = FIXTURES / "av1"
+    if not (av1 / "val" / "data" / "1.csv").is_file():
+        pytest.skip(f"the Argoverse 1 fixture is missing: {av1}")
+    one = load_sample("av1", av1 / "val" / "data" / "1.csv", av1 / "map_files", 0)
+    assert one.num_agents >= 1 and one.map.num_lanes > 0
+    assert load_sample("synthetic", None, None, 1).num_agents > 1
+    with pytest.raises(ValueError, match="source must be one of"):
+        load_sample("kitti", None, None, 0)

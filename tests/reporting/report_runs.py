@@ -1,13 +1,20 @@
-"""Hand-written run directories in the formats of home_lab.train and home_lab.evaluate."""
+"""Hand-written run directories in the formats of home_lab.train and home_lab.evaluate, and
+helpers to run the Hydra entry points in-process and find their documented commands."""
 
 from __future__ import annotations
 
 import json
+import re
+import shlex
+import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import yaml
+
+REPO = Path(__file__).resolve().parents[2]
 
 HEADS = {
     "heatmap": "home_lab.models.heads.HeatmapHead",
@@ -26,7 +33,11 @@ def write_train_run(
     num_modes: int = 6,
     error: str | None = None,
 ) -> Path:
-    """A training run: config.yaml (resolved), metrics.json unless it failed, job_status.json."""
+    """A training run: config.yaml (resolved), metrics.json unless it failed, job_status.json.
+
+    The model kind is only in metrics.json (``"model"``); the config's class names are not
+    read by the report, so a failed run's kind is unknown.
+    """
     run.mkdir(parents=True)
     head_cfg: dict[str, Any] = {"_target_": HEADS[head], "_partial_": True}
     if head == "regression":
@@ -45,6 +56,7 @@ def write_train_run(
     if error is None:
         assert val is not None
         metrics = {
+            "model": head,
             "val": {f"val/{k}": v for k, v in val.items()},
             "seed": seed,
             "overrides": overrides,
@@ -111,3 +123,31 @@ def write_eval_run(
     }
     (run / "metrics.json").write_text(json.dumps(metrics))
     return metrics
+
+
+def run_entry_point(main: Callable[[], None], name: str, argv: list[str]) -> None:
+    """Call a ``@hydra.main`` entry point in-process as ``python -m <name> <argv>`` would."""
+    saved = sys.argv
+    sys.argv = [name, *argv]
+    try:
+        main()
+    finally:
+        sys.argv = saved
+
+
+def documented_commands(entry: str, files: tuple[str, ...]) -> list[list[str]]:
+    """The arguments of every ``python -m <entry> ...`` line of ``files`` (repository paths):
+    code blocks of Markdown, docstring examples, yaml comments; ``\\`` continuations joined,
+    ``# comments`` dropped, synopses (``[key=value ...]``) left out, duplicates once."""
+    start = re.compile(rf"^\s*(?:#\s*)?(?:\S*/)?python -m {re.escape(entry)}(?=\s|$)(.*)$")
+    found: list[list[str]] = []
+    for name in files:
+        text = re.sub(r"\\\n\s*", " ", (REPO / name).read_text())
+        for line in text.splitlines():
+            m = start.match(line)
+            if m is None or "..." in m.group(1):  # not a command, or a synopsis
+                continue
+            args = shlex.split(m.group(1), comments=True)
+            if args not in found:
+                found.append(args)
+    return found

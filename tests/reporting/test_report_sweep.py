@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from report_runs import run_entry_point
 from test_report_tables import parse_tabulars
 
 from home_lab.report import main as report_main
@@ -18,25 +19,12 @@ from home_lab.report import main as report_main
 REPO = Path(__file__).resolve().parents[2]
 pytestmark = pytest.mark.slow  # a real train + evaluate + report: ~50 s of CPU
 HAS_EVALUATE = importlib.util.find_spec("home_lab.evaluate") is not None
+AV2_SCENE = REPO / "tests/fixtures/av2_sample/0a1e6f0a-1817-4a98-b02e-db8c9327d151"
 
 
 def tiny(world: Path) -> list[str]:
     """Overrides for a tiny world and model: a few seconds per training job on a CPU."""
-    return [
-        f"data.root={world}",
-        "data.generate.n_train=16",
-        "data.generate.n_val=8",
-        "data.generate.n_test=2",
-        "data.generate.oracle_rollouts=16",
-        "data.generate.workers=1",
-        "data.preprocess.splits=[train,val]",
-        "data.preprocess.workers=1",
-        "datamodule.num_workers=0",
-        "datamodule.batch_size=4",
-        "trainer.max_epochs=1",
-        "+trainer.limit_train_batches=2",
-        "model.width_mult=0.0625",
-    ]
+    return ["debug=fast", f"data.root={world}", "preset.width_mult=0.0625"]
 
 
 def run(args: list[str]) -> subprocess.CompletedProcess[str]:
@@ -86,9 +74,9 @@ def sweeps(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
         )
         assert ev.returncode == 0, ev.stderr[-3000:]
         evaluation = json.loads((root / "runs" / "eval" / "metrics.json").read_text())
-    report_main(
-        [f"runs={root / 'multirun'},{root / 'runs'}", f"out={root / 'reports'}", "scenes=0"]
-    )  # in-process: torch is already imported
+    report = [f"runs=[{root / 'multirun'},{root / 'runs'}]", f"out={root / 'reports'}"]
+    report += ["scenes=[0]", f"qualitative_scene={AV2_SCENE}"]
+    run_entry_point(report_main, "home_lab.report", report)  # in-process: torch is imported
     return {"root": root, "bad": bad, "heat": heat, "evaluation": evaluation}
 
 
@@ -126,7 +114,7 @@ def test_table2_equals_the_training_metrics(sweeps: dict[str, Any]) -> None:
 
 def test_figures_of_the_tiny_run(sweeps: dict[str, Any]) -> None:
     reports = sweeps["root"] / "reports"
-    for name in ("fig_training.png", "fig_qualitative.png"):
+    for name in ("fig_training.png", "fig_qualitative.png"):  # qualitative: with the AV2 scene
         assert (reports / name).stat().st_size > 1000, name
 
 

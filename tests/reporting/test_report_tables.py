@@ -12,9 +12,8 @@ import numpy as np
 import pytest
 from report_runs import write_eval_run, write_train_run
 
-from home_lab.report import main as report_main
-from home_lab.report import parse_args
-from home_lab.reporting.collect import ReportError, collect_runs
+from home_lab.reporting.build import build_report
+from home_lab.reporting.collect import ReportError, collect_runs, read_run
 
 FAIL_MSG = "ValueError: bottleneck_channels must be >= 1, got 0"
 
@@ -82,13 +81,7 @@ def runs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
             out["modalities"][k],
             num_modes=k,
         )
-    report_main(
-        [
-            f"runs={root / 'multirun'},{root / 'runs'}",
-            f"out={root / 'reports'}",
-            "qualitative=false",
-        ]
-    )
+    build_report([root / "multirun", root / "runs"], root / "reports", with_qualitative=False)
     return out
 
 
@@ -125,8 +118,9 @@ def test_table2_rows_numbers_bold_and_missing_cell(runs: dict[str, Any]) -> None
     labels = [["Scalar", "Regression"], ["Scalar", "Heatmap"], ["Image", "Heatmap"]]
     check_rows(ours, labels, keys, [runs["t2"]["regression"][0], None, heat])
     assert ours[0][0][:2] == ["Bottleneck", "Output"]
-    # the failed job's reason is in the file, the paper's values in the second table
-    assert FAIL_MSG.split(":")[1].strip() in tex
+    # the failed job (model unknown: no metrics.json) is named with its reason under the row
+    # it may belong to; the paper's values are in the second table
+    assert f"Scalar Heatmap: maybe {runs['root']}" in tex and FAIL_MSG in tex
     assert [c[2:] for c, _ in paper[-3:]] == [
         ["3.81", "61.7", "1.26", "13.0"],
         ["3.07", "51.9", "1.30", "8.0"],
@@ -183,11 +177,25 @@ def test_readme_figures_and_expectations(runs: dict[str, Any]) -> None:
 def test_collect_links_evaluations_and_reads_failures(runs: dict[str, Any]) -> None:
     records = collect_runs([runs["root"] / "multirun", runs["root"] / "runs"])
     failed = [r for r in records if r.status == "failed"]
-    assert [(r.model, r.error) for r in failed] == [("scalar_bottleneck", FAIL_MSG)]
+    assert [(r.model, r.error) for r in failed] == [("unknown", FAIL_MSG)]  # no metrics.json
     t3 = [r for r in records if r.sweep == "table3_sampling" and r.kind == "train"]
     assert len(t3) == 1 and len(t3[0].evaluations) == 1
     modes = sorted(r.num_modes or 0 for r in records if r.sweep == "modalities")
     assert modes == [1, 3, 6, 10]
+
+
+def test_model_kind_is_read_from_metrics_json_only(tmp_path: Path) -> None:
+    """The config's class names are not read: a run without ``"model"`` is unknown."""
+    run = write_train_run(tmp_path / "a", "regression", "modalities", 0, {"MR_6": 0.1}, 3)
+    rec = read_run(run)
+    assert (rec.model, rec.num_modes) == ("regression", 3)  # K from the config
+    metrics = json.loads((run / "metrics.json").read_text())
+    del metrics["model"]
+    (run / "metrics.json").write_text(json.dumps(metrics))
+    assert (read_run(run).model, read_run(run).num_modes) == ("unknown", None)
+    metrics["model"] = "completion"
+    (run / "metrics.json").write_text(json.dumps(metrics))
+    assert read_run(run).model == "completion"
 
 
 def test_bad_inputs_name_the_file_and_field(tmp_path: Path) -> None:
@@ -196,8 +204,6 @@ def test_bad_inputs_name_the_file_and_field(tmp_path: Path) -> None:
     (run / "metrics.json").write_text("{not json")
     with pytest.raises(ReportError, match=str(run / "metrics.json")):
         collect_runs([tmp_path])
-    with pytest.raises(ValueError, match="key in"):
-        parse_args(["outdir=x"])
-    with pytest.raises(ValueError, match="qualitative"):
-        parse_args(["qualitative=maybe"])
-    json.dumps(parse_args(["out=r"]))  # plain strings
+    (run / "metrics.json").write_text("[1, 2]")
+    with pytest.raises(ReportError, match="metrics.json: expected a JSON object"):
+        collect_runs([tmp_path])

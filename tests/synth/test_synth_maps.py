@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from home_lab.data.argoverse1 import load_maps
+from home_lab.data.sources.argoverse1 import load_maps
 from home_lab.synth.world import SynthWorld
 from home_lab.types import TurnDirection
 

@@ -1,4 +1,4 @@
-"""The oracle: re-simulated futures, their storage, heatmaps, modes and scores."""
+"""The oracle: re-simulated futures and their storage (its scoring: tests/evaluation)."""
 
 from __future__ import annotations
 
@@ -8,16 +8,8 @@ import h5py
 import numpy as np
 import pytest
 
-from home_lab.geometry import Grid
+from home_lab.evaluation.oracle_scoring import count_modes
 from home_lab.synth.oracle import OracleWriter, load_oracle, rollouts
-from home_lab.synth.oracle_eval import (
-    count_modes,
-    endpoint_heatmap,
-    greedy_cover,
-    multimodality_report,
-    oracle_metrics,
-    read_target_futures,
-)
 from home_lab.synth.state import SimState
 from home_lab.synth.world import SynthWorld
 
@@ -89,84 +81,3 @@ def test_oracle_file_roundtrip(tmp_path: Path) -> None:
         load_oracle(tmp_path / "bad.h5")
     with pytest.raises(FileNotFoundError, match="missing.h5"):
         load_oracle(tmp_path / "missing.h5")
-
-
-def test_heatmap_places_samples_on_the_grid() -> None:
-    """Endpoints 10 m ahead and 5 m left of a target heading north land at the right pixel."""
-    grid = Grid(64, 0.5)
-    origin = np.array([100.0, 200.0])
-    ends_city = np.array([[95.0, 210.0], [95.0, 210.0], [95.0, 210.0], [100.0, 1000.0]])
-    fut = np.repeat(ends_city[:, None], 30, axis=1)
-    heat = endpoint_heatmap(fut, origin, np.pi / 2, grid, sigma_px=0.0)
-    col, row = grid.pixel_index(np.array([10.0, 5.0]))
-    assert heat[row, col] == pytest.approx(0.75) and heat.sum() == pytest.approx(0.75)
-    smooth = endpoint_heatmap(fut, origin, np.pi / 2, grid, sigma_px=2.0)
-    assert smooth.sum() == pytest.approx(0.75, abs=1e-6) and smooth.argmax() == row * 64 + col
-
-
-def test_greedy_cover_and_modes_on_clusters() -> None:
-    rng = np.random.default_rng(0)
-    sizes, centres = [60, 30, 10], np.array([[0.0, 0.0], [20.0, 0.0], [0.0, 15.0]])
-    pts = np.concatenate(
-        [c + rng.normal(0, 0.3, (n, 2)) for n, c in zip(sizes, centres, strict=True)]
-    )
-    picks = greedy_cover(pts, 3)
-    for pick, c in zip(picks, centres, strict=True):  # largest cluster first
-        assert np.linalg.norm(pick - c) < 1.5
-    assert count_modes(pts) == 3
-    assert count_modes(np.concatenate([pts[:60], pts[:60] + [3.0, 0.0]])) == 1  # < 4 m apart
-    truth = {"a": np.tile([20.0, 0.0], (30, 1)), "b": np.tile([0.0, 15.0], (30, 1))}
-    fut = {k: np.repeat(pts[:, None], 30, axis=1) for k in truth}
-    m = oracle_metrics(fut, truth, ks=(1, 3))
-    assert m["MR_1"] == 1.0 and m["MR_3"] == 0.0 and m["multimodal_share"] == 1.0
-    assert m["expected_MR_1"] == pytest.approx(0.4) and m["expected_MR_3"] == pytest.approx(0.0)
-
-
-def test_generated_oracle_matches_the_split(dataset: Path) -> None:
-    oracle = load_oracle(dataset / "val" / "oracle.h5")
-    truth = read_target_futures(dataset / "val" / "data")
-    assert oracle.keys() == truth.keys()
-    for k, fut in oracle.items():
-        assert fut.shape == (32, 30, 2)
-        # the realised future is one draw of the same process: it starts where the rollouts do
-        assert np.linalg.norm(fut[:, 0] - truth[k][0], axis=-1).min() < 0.5
-    m = multimodality_report(dataset / "val")
-    assert 0.0 <= m["MR_6"] <= m["MR_1"] <= 1.0 and m["minFDE_6"] <= m["minFDE_1"]
-    assert not (dataset / "test_obs" / "oracle.h5").exists()
-
-
-def test_project_mr_sampler_on_the_oracle_heatmap() -> None:
-    """Oracle endpoints at 10 m ahead: the MR sampler's first pick lands there."""
-    from home_lab.synth.oracle_eval import sampler_metrics
-
-    grid = Grid(64, 0.5)
-    track = np.stack([np.linspace(0.0, 20.0, 50) + 100.0, np.full(50, 50.0)], axis=1)  # east
-    ends = np.array([100.0 + 10.0, 50.0]) + np.random.default_rng(0).normal(0, 0.2, (64, 2))
-    fut = np.repeat(ends[:, None], 30, axis=1)
-    hit = track.copy()
-    hit[-1] = [110.0, 50.0]
-    miss = track.copy()
-    miss[-1] = [110.0, 57.0]  # 7 m to the left of every sample
-    m = sampler_metrics({"hit": fut, "miss": fut}, {"hit": hit, "miss": miss}, ks=(1,), grid=grid)
-    assert m["sampler_MR_1"] == 0.5  # one of the two sequences misses
-    assert 3.0 < m["sampler_minFDE_1"] < 4.0  # (~0.2 + ~7) / 2
-
-
-def test_any_sampler_on_the_oracle_heatmap() -> None:
-    """Another sampler (here FDE with L = 2, unordered) is run once per k."""
-    from functools import partial
-
-    from home_lab.samplers import fde_sample
-    from home_lab.synth.oracle_eval import sampler_metrics
-
-    grid = Grid(64, 0.5)
-    track = np.stack([np.linspace(0.0, 20.0, 50), np.zeros(50)], axis=1)
-    rng = np.random.default_rng(1)
-    ends = np.concatenate(
-        [rng.normal([10.0, 0.0], 0.2, (40, 2)), rng.normal([8.0, 8.0], 0.2, (24, 2))]
-    )
-    fut = np.repeat(ends[:, None], 30, axis=1)
-    track[-1] = [8.0, 8.0]  # the smaller mode happened
-    m = sampler_metrics({"a": fut}, {"a": track}, ks=(1, 2), grid=grid,
-                        sampler=partial(fde_sample, iterations=2))  # fmt: skip
-    assert m["sampler_MR_1"] == 1.0 and m["sampler_MR_2"] == 0.0

@@ -8,7 +8,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from home_lab.data.argoverse1 import discover_split, load_maps, read_sequence
+from home_lab.data.sources.argoverse1 import discover_split, load_maps, read_sequence
 from home_lab.synth.generate import generate
 from home_lab.synth.oracle import load_oracle
 from home_lab.synth.sequences import SENSOR_RANGE_M, simulate_batch

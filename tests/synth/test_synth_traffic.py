@@ -232,6 +232,25 @@ def test_tape_tickets_are_uniform_and_reproducible() -> None:
     np.testing.assert_allclose(tape_from_uniforms(scripted) * TICK, scripted, atol=TICK)
 
 
+def test_kernel_caches_are_stamped_with_every_kernel_file() -> None:
+    """numba checks a cached kernel only against its own file, but the traffic kernels call
+    each other across files and freeze in constants of other modules: each one's cache must
+    carry a digest of all those files, so that an edit to any of them recompiles them all."""
+    import inspect
+
+    from home_lab.synth import traffic
+    from home_lab.synth.traffic.jit import KERNELS, source_digest
+
+    files = {str(p) for p in traffic.KERNEL_SOURCES}
+    for module in ("interactions", "roads", "state", "traffic/leaders", "traffic/step"):
+        assert any(f.endswith(f"synth/{module}.py") for f in files), module
+    digest = source_digest(traffic.KERNEL_SOURCES)
+    assert len(KERNELS) >= 15  # every kernel of the step (19 today)
+    for k in KERNELS:
+        assert inspect.getfile(k.py_func) in files
+        assert k._cache._cache_file._source_stamp == digest, k.py_func.__name__
+
+
 _IN_BOUNDS_SCRIPT = """
 from home_lab.synth.oracle import rollouts
 from home_lab.synth.sequences import simulate_batch

@@ -12,7 +12,7 @@ The JSON (one per motion-forecasting scenario, city frame, metres) holds:
 The map has no turn directions and no traffic-control flags: the cut reports
 ``TurnDirection.NONE`` and ``False``. Centerlines are the average of the two boundaries after
 resampling both to a common number of points, evenly spaced in arc length
-(:mod:`home_lab.data.argoverse2_lanes`).
+(:mod:`home_lab.data.sources.argoverse2_lanes`).
 """
 
 from __future__ import annotations
@@ -26,9 +26,9 @@ from typing import Any, Final
 import cv2
 import numpy as np
 
-from home_lab.data.argoverse2_lanes import midpoint_centerlines, polyline_bboxes
 from home_lab.data.errors import DataError
 from home_lab.data.lanes import LaneIndex
+from home_lab.data.sources.argoverse2_lanes import midpoint_centerlines, polyline_bboxes
 from home_lab.geometry import Grid
 from home_lab.types import LocalMap, Polylines, TurnDirection
 

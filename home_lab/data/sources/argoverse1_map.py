@@ -69,52 +69,53 @@ def parse_vector_map(path: Path) -> list[Lane]:
             nodes[node.attrib["id"]] = (float(node.attrib["x"]), float(node.attrib["y"]))
         except (KeyError, ValueError) as exc:
             raise DataError(path, "node", f"expected id, x, y numbers: {node.attrib}") from exc
-    lanes: list[Lane] = []
-    for way in root.iter("way"):
-        if "lane_id" not in way.attrib:
-            raise DataError(path, "way.lane_id", "every <way> needs a lane_id attribute")
-        lane_id = way.attrib["lane_id"]
-        try:
-            pts = np.array([nodes[nd.attrib["ref"]] for nd in way.iter("nd")], np.float64)
-        except KeyError as exc:
-            raise DataError(path, "nd.ref", f"lane {lane_id}: unknown node {exc}") from exc
-        if len(pts) < 2:
-            raise DataError(path, "nd", f"lane {lane_id}: centerline needs >= 2 nodes")
-        tags: dict[str, str] = {}
-        preds: list[int] = []
-        succs: list[int] = []
-        for tag in way.iter("tag"):
-            k, v = tag.attrib.get("k", ""), tag.attrib.get("v", "")
-            if k == "predecessor":
-                preds.append(int(v))
-            elif k == "successor":
-                succs.append(int(v))
-            else:
-                tags[k] = v
-        turn = tags.get("turn_direction", "NONE")
-        if turn not in _TURN:
-            raise DataError(path, "turn_direction", f"lane {lane_id}: got {turn!r}")
-        l_n, r_n = tags.get("l_neighbor_id", "None"), tags.get("r_neighbor_id", "None")
-        lanes.append(
-            Lane(
-                lane_id=int(lane_id),
-                centerline=pts,
-                turn_direction=int(_TURN[turn]),
-                is_intersection=_bool_tag(
-                    tags.get("is_intersection", "False"), path, lane_id, "is_intersection"
-                ),
-                has_traffic_control=_bool_tag(
-                    tags.get("has_traffic_control", "False"), path, lane_id, "has_traffic_control"
-                ),
-                l_neighbor_id=None if l_n == "None" else int(l_n),
-                r_neighbor_id=None if r_n == "None" else int(r_n),
-                predecessors=preds,
-                successors=succs,
-            )
-        )
+    lanes = [_parse_way(way, nodes, path) for way in root.iter("way")]
     if not lanes:
         raise DataError(path, "way", "vector map has no lanes", "corrupt_map")
     return lanes
+
+
+def _parse_way(way: ET.Element, nodes: dict[str, tuple[float, float]], path: Path) -> Lane:
+    """One ``<way>``: its centerline from ``nodes`` (id -> city x, y metres) and its tags."""
+    if "lane_id" not in way.attrib:
+        raise DataError(path, "way.lane_id", "every <way> needs a lane_id attribute")
+    lane_id = way.attrib["lane_id"]
+    try:
+        pts = np.array([nodes[nd.attrib["ref"]] for nd in way.iter("nd")], np.float64)
+    except KeyError as exc:
+        raise DataError(path, "nd.ref", f"lane {lane_id}: unknown node {exc}") from exc
+    if len(pts) < 2:
+        raise DataError(path, "nd", f"lane {lane_id}: centerline needs >= 2 nodes")
+    tags: dict[str, str] = {}
+    preds: list[int] = []
+    succs: list[int] = []
+    for tag in way.iter("tag"):
+        k, v = tag.attrib.get("k", ""), tag.attrib.get("v", "")
+        if k == "predecessor":
+            preds.append(int(v))
+        elif k == "successor":
+            succs.append(int(v))
+        else:
+            tags[k] = v
+    turn = tags.get("turn_direction", "NONE")
+    if turn not in _TURN:
+        raise DataError(path, "turn_direction", f"lane {lane_id}: got {turn!r}")
+    l_n, r_n = tags.get("l_neighbor_id", "None"), tags.get("r_neighbor_id", "None")
+    return Lane(
+        lane_id=int(lane_id),
+        centerline=pts,
+        turn_direction=int(_TURN[turn]),
+        is_intersection=_bool_tag(
+            tags.get("is_intersection", "False"), path, lane_id, "is_intersection"
+        ),
+        has_traffic_control=_bool_tag(
+            tags.get("has_traffic_control", "False"), path, lane_id, "has_traffic_control"
+        ),
+        l_neighbor_id=None if l_n == "None" else int(l_n),
+        r_neighbor_id=None if r_n == "None" else int(r_n),
+        predecessors=preds,
+        successors=succs,
+    )
 
 
 def find_city_files(map_dir: Path) -> dict[str, tuple[str, Path]]:

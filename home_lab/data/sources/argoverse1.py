@@ -14,8 +14,8 @@ from typing import Final
 import numpy as np
 import pandas as pd
 
-from home_lab.data.argoverse1_map import Argoverse1Map, find_city_files
 from home_lab.data.errors import DataError
+from home_lab.data.sources.argoverse1_map import Argoverse1Map, find_city_files
 from home_lab.types import AV1_HISTORY_STEPS, AgentType, Scene
 
 COLUMNS: Final = ("TIMESTAMP", "TRACK_ID", "OBJECT_TYPE", "X", "Y", "CITY_NAME")
@@ -79,6 +79,25 @@ def read_sequence(
     """
     path = Path(path)
     df = read_csv_table(path)
+    city = _city(df, path, maps)
+    agent_id, times = _agent_time_grid(df, path, num_history)
+    track_ids, positions, valid, types = _track_arrays(df, path, times)
+    return Scene(
+        seq_id=path.stem,
+        city=city,
+        timestamps=times,
+        track_ids=[str(t) for t in track_ids],
+        agent_types=types,
+        positions=positions,
+        valid=valid,
+        target_index=int(np.flatnonzero(np.asarray(track_ids) == agent_id)[0]),
+        num_history=num_history,
+        map=maps[city],
+    )
+
+
+def _city(df: pd.DataFrame, path: Path, maps: dict[str, Argoverse1Map]) -> str:
+    """The sequence's one CITY_NAME, which must have a map."""
     cities = df["CITY_NAME"].unique()
     if len(cities) != 1:
         raise DataError(path, "CITY_NAME", f"expected one city, got {list(cities)}", "city")
@@ -87,6 +106,11 @@ def read_sequence(
         raise DataError(
             path, "CITY_NAME", f"unknown city {city!r}; have {sorted(maps)}", "unknown_city"
         )
+    return city
+
+
+def _agent_time_grid(df: pd.DataFrame, path: Path, num_history: int) -> tuple[object, np.ndarray]:
+    """The AGENT's track id and its (T,) sorted timestamps (s), the sequence's time grid."""
     agent_mask = (df["OBJECT_TYPE"] == "AGENT").to_numpy()
     agent_ids = df.loc[agent_mask, "TRACK_ID"].unique()
     if len(agent_ids) != 1:
@@ -103,7 +127,21 @@ def read_sequence(
             f"AGENT has {len(times)} steps, history needs {num_history}",
             "short_history",
         )
+    return agent_ids[0], times
 
+
+def _track_arrays(
+    df: pd.DataFrame, path: Path, times: np.ndarray
+) -> tuple[pd.Index, np.ndarray, np.ndarray, np.ndarray]:
+    """Snap every row to the nearest step of ``times`` (within :data:`_SNAP_S`).
+
+    Returns:
+        track ids (N, in order of first appearance), positions (N, T, 2) float64 city metres
+        zero where not valid, valid (N, T) bool, agent types (N,) int8 (first row's type).
+
+    Raises:
+        DataError: a track with two rows on one step.
+    """
     track_codes, track_ids = pd.factorize(df["TRACK_ID"], sort=False)
     n_tracks, n_steps = len(track_ids), len(times)
     ts = df["TIMESTAMP"].to_numpy(np.float64)
@@ -127,19 +165,8 @@ def read_sequence(
     first_row = np.unique(track_codes, return_index=True)[1]
     for code, row in enumerate(first_row):
         types[code] = _TYPES.get(str(obj[row]), AgentType.OTHER)
-    target = int(np.flatnonzero(np.asarray(track_ids) == agent_ids[0])[0])
-    return Scene(
-        seq_id=path.stem,
-        city=city,
-        timestamps=times,
-        track_ids=[str(t) for t in track_ids],
-        agent_types=types,
-        positions=positions.reshape(n_tracks, n_steps, 2),
-        valid=valid.reshape(n_tracks, n_steps),
-        target_index=target,
-        num_history=num_history,
-        map=maps[city],
-    )
+    shape = (n_tracks, n_steps)
+    return track_ids, positions.reshape(*shape, 2), valid.reshape(shape), types
 
 
 def load_maps(map_dir: Path, cities: list[str] | None = None) -> dict[str, Argoverse1Map]:

@@ -4,7 +4,8 @@ The oracle forecaster of a sequence knows its R re-simulated futures. Its heatma
 endpoint density on the model's output grid (:func:`endpoint_heatmap`), to which the project's
 samplers apply like to any model heatmap. Without a sampler, :func:`greedy_cover` picks K
 endpoints that each cover the most not yet covered samples within the 2 m miss radius (the
-MR-optimal greedy choice on the samples), which is what :func:`oracle_metrics` scores.
+MR-optimal greedy choice on the samples), which is what :func:`oracle_metrics` scores. Miss and
+FDE are those of :mod:`home_lab.metrics.functional` (forecasts of one step: the endpoints).
 """
 
 from __future__ import annotations
@@ -20,9 +21,10 @@ from scipy.cluster.hierarchy import fcluster, linkage
 from scipy.ndimage import gaussian_filter
 
 from home_lab.geometry import PAPER_OUTPUT_GRID, Grid
-from home_lab.types import AV1_HISTORY_STEPS, rotation_matrix
+from home_lab.metrics.functional import min_fde, miss_rate
+from home_lab.samplers import mr_sample
+from home_lab.types import AV1_HISTORY_STEPS, MISS_THRESHOLD_M, rotation_matrix
 
-MISS_THRESHOLD_M: Final = 2.0
 MODE_SEPARATION_M: Final = 4.0
 MODE_MIN_SHARE: Final = 0.05
 
@@ -90,6 +92,35 @@ def count_modes(
     return int((shares >= min_share).sum())
 
 
+def endpoint_scores(
+    forecasts: np.ndarray, truth: np.ndarray, ks: tuple[int, ...], prefix: str = ""
+) -> dict[str, list[float]]:
+    """Per-sequence MR_k and minFDE_k of endpoint forecasts, by :mod:`home_lab.metrics.functional`.
+
+    Args:
+        forecasts: (N, K, 2) endpoints in metres, in pick order (the first k are scored for k).
+        truth: (N, 2) realised endpoints, same frame.
+        ks: numbers of forecasts (each at most K).
+        prefix: prepended to the keys (``"sampler_"``).
+
+    Returns:
+        ``{prefix}MR_k`` and ``{prefix}minFDE_k`` -> N values each.
+    """
+    pred = torch.from_numpy(np.asarray(forecasts, np.float64))[:, :, None]  # (N, K, 1, 2)
+    target = torch.from_numpy(np.asarray(truth, np.float64))[:, None]  # (N, 1, 2)
+    out: dict[str, list[float]] = {}
+    for k in ks:
+        out[f"{prefix}MR_{k}"] = miss_rate(pred, target, None, k, MISS_THRESHOLD_M).tolist()
+        out[f"{prefix}minFDE_{k}"] = min_fde(pred, target, None, k).tolist()
+    return out
+
+
+def covered_share(points: np.ndarray, centres: np.ndarray) -> float:
+    """Share of (R, 2) ``points`` within the miss radius of any of the (K, 2) ``centres``."""
+    near = np.linalg.norm(points[:, None] - centres[None], axis=-1) <= MISS_THRESHOLD_M  # (R, K)
+    return float(near.any(axis=1).mean())
+
+
 def oracle_metrics(
     oracle: dict[str, np.ndarray], truth: dict[str, np.ndarray], ks: tuple[int, ...] = (1, 6)
 ) -> dict[str, float]:
@@ -107,19 +138,15 @@ def oracle_metrics(
     ids = [i for i in oracle if i in truth]
     if not ids:
         raise ValueError("oracle_metrics: no sequence id is in both the oracle and the truth")
-    res: dict[str, list[float]] = {}
-    modes = []
-    for i in ids:
-        ends = oracle[i][:, -1]
-        gt = truth[i][-1]
-        modes.append(count_modes(ends))
-        for k in ks:
-            cent = greedy_cover(ends, k)
-            d = np.linalg.norm(cent - gt, axis=-1).min()
-            cover = np.linalg.norm(ends[:, None] - cent[None], axis=-1) <= MISS_THRESHOLD_M
-            res.setdefault(f"MR_{k}", []).append(float(d > MISS_THRESHOLD_M))
-            res.setdefault(f"minFDE_{k}", []).append(float(d))
-            res.setdefault(f"expected_MR_{k}", []).append(1.0 - float(cover.any(1).mean()))
+    ends = [oracle[i][:, -1] for i in ids]  # N x (R, 2)
+    # greedy picks are sequential: the first k of max(ks) centres are the k-centre cover
+    centres = np.stack([greedy_cover(e, max(ks)) for e in ends])  # (N, K, 2)
+    res = endpoint_scores(centres, np.stack([truth[i][-1] for i in ids]), ks)
+    for k in ks:
+        res[f"expected_MR_{k}"] = [
+            1.0 - covered_share(e, c[:k]) for e, c in zip(ends, centres, strict=True)
+        ]
+    modes = [count_modes(e) for e in ends]
     out = {k: float(np.mean(v)) for k, v in res.items()}
     out["multimodal_share"] = float(np.mean(np.array(modes) >= 2))
     out["mean_modes"] = float(np.mean(modes))
@@ -174,8 +201,6 @@ def sampler_metrics(
     Returns:
         ``sampler_MR_k`` and ``sampler_minFDE_k`` for each k.
     """
-    from home_lab.samplers import mr_sample
-
     ordered = sampler is None
     fn = mr_sample if sampler is None else sampler
     ids = [i for i in oracle if i in tracks]
@@ -193,16 +218,19 @@ def sampler_metrics(
                 for i, (o, h) in zip(chunk, frames, strict=True)
             ]
         )
-        hm = torch.from_numpy(heat)
-        picks = {k: fn(hm, max(ks) if ordered else k, grid.resolution_m).double().numpy()
-                 for k in ([max(ks)] if ordered else ks)}  # fmt: skip
-        for n, (i, (o, h)) in enumerate(zip(chunk, frames, strict=True)):
-            gt = to_target_frame(tracks[i][-1], o, h)
-            for k in ks:
-                p = picks[max(ks)][n, :k] if ordered else picks[k][n]
-                d = float(np.linalg.norm(p - gt, axis=-1).min())
-                res.setdefault(f"sampler_MR_{k}", []).append(float(d > MISS_THRESHOLD_M))
-                res.setdefault(f"sampler_minFDE_{k}", []).append(d)
+        hm = torch.from_numpy(heat)  # (B, H, W)
+        gt = np.stack(
+            [to_target_frame(tracks[i][-1], o, h) for i, (o, h) in zip(chunk, frames, strict=True)]
+        )  # (B, 2)
+        if ordered:  # one call: its first k picks are the k forecasts
+            picks = fn(hm, max(ks), grid.resolution_m).double().numpy()  # (B, K, 2)
+            scores = [endpoint_scores(picks, gt, ks, "sampler_")]
+        else:
+            scores = [endpoint_scores(fn(hm, k, grid.resolution_m).double().numpy(), gt, (k,),
+                                      "sampler_") for k in ks]  # fmt: skip
+        for part in scores:
+            for key, values in part.items():
+                res.setdefault(key, []).extend(values)
     return {k: float(np.mean(v)) for k, v in res.items()}
 
 

@@ -19,8 +19,8 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from home_lab.data.argoverse2_map import LANE_TYPES, Argoverse2Map
 from home_lab.data.errors import DataError
+from home_lab.data.sources.argoverse2_map import LANE_TYPES, Argoverse2Map
 from home_lab.types import AV2_HISTORY_STEPS, AgentType, Scene
 
 SPLITS: Final = ("train", "val", "test")

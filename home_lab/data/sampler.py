@@ -1,0 +1,62 @@
+"""Training order: a fresh, reproducible permutation each epoch, each index tagged with it.
+
+The augmentation of a sample (rotation, channel dropout) must change from epoch to epoch and
+depend on nothing but the seed: not on which DataLoader worker loads it, nor on whether the
+workers persist. :class:`EpochSampler` yields ``(epoch, index)`` pairs; the training dataset
+(:class:`~home_lab.data.dataset.CachedSampleDataset`) seeds each draw from
+``(seed, epoch, index)``. Lightning calls :meth:`EpochSampler.set_epoch` before every epoch
+(also after resuming from a checkpoint); the pairs travel to the workers through the
+DataLoader's index queue, so persistent workers see every epoch's tags.
+
+Under DDP with ``use_distributed_sampler=True`` (Lightning's default) Lightning wraps this
+sampler in its ``DistributedSamplerWrapper``, which forwards ``set_epoch`` and gives each rank
+a disjoint share of the pairs; every rank must then use the same ``seed`` (the datamodule's
+default, Lightning's ``PL_GLOBAL_SEED``, is the same on every rank).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import numpy as np
+from torch.utils.data import Sampler
+
+
+class EpochSampler(Sampler[tuple[int, int]]):
+    """``(epoch, index)`` for every index of a dataset, in an order fixed by (seed, epoch).
+
+    Args:
+        num_samples: N, the dataset's length.
+        seed: seeds the order (and, through the tags, the augmentation draws).
+        shuffle: a permutation drawn from ``(seed, epoch)``; False: 0 .. N - 1.
+
+    >>> s = EpochSampler(4, seed=0, shuffle=False)
+    >>> s.set_epoch(2)
+    >>> list(s)
+    [(2, 0), (2, 1), (2, 2), (2, 3)]
+    """
+
+    def __init__(self, num_samples: int, seed: int = 0, shuffle: bool = True) -> None:
+        if num_samples < 0:
+            raise ValueError(f"num_samples: expected >= 0, got {num_samples}")
+        if seed < 0:
+            raise ValueError(f"seed: expected >= 0, got {seed}")
+        self.num_samples = num_samples
+        self.seed = seed
+        self.shuffle = shuffle
+        self.epoch = 0
+
+    def set_epoch(self, epoch: int) -> None:
+        """Select the epoch whose order and tags the next iteration yields."""
+        self.epoch = int(epoch)
+
+    def __len__(self) -> int:
+        return self.num_samples
+
+    def __iter__(self) -> Iterator[tuple[int, int]]:
+        n = self.num_samples
+        if self.shuffle:
+            order = np.random.default_rng([self.seed, self.epoch]).permutation(n).tolist()
+        else:
+            order = list(range(n))
+        return ((self.epoch, i) for i in order)
