@@ -22,11 +22,11 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from home_lab.data.argoverse2 import load_scenario, scenario_files
-from home_lab.data.argoverse2_map import Argoverse2Map
 from matplotlib.path import Path as MplPath
 
 from home_lab.data.sample import build_sample
+from home_lab.data.sources.argoverse2 import load_scenario, scenario_files
+from home_lab.data.sources.argoverse2_map import Argoverse2Map
 from home_lab.types import Scene
 
 SCENARIO = (

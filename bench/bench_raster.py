@@ -43,9 +43,8 @@ def _scenes() -> dict[str, AgentSample]:
     """Benchmark scenes by name: the real AV2 scenario first (if readable), then synthetic."""
     scenes: dict[str, AgentSample] = {}
     try:
-        from home_lab.data.argoverse2 import load_scenario
-
         from home_lab.data.sample import build_sample
+        from home_lab.data.sources.argoverse2 import load_scenario
     except ImportError:
         load_scenario = None
     if load_scenario is not None and AV2_SCENARIO.is_dir():

@@ -1,6 +1,7 @@
 # Evaluate a trained checkpoint with every sampler on one network pass:
+#   python -m home_lab.evaluate ckpt_path=RUN sampler=all        # RUN's checkpoint chosen on val
 #   python -m home_lab.evaluate ckpt_path=RUN/checkpoints/last.ckpt sampler=all
-#   python -m home_lab.evaluate ckpt_path=... completion_ckpt=COMPLETION_RUN/checkpoints/last.ckpt
+#   python -m home_lab.evaluate ckpt_path=RUN completion_ckpt=COMPLETION_RUN split=test
 #   python -m home_lab.evaluate ckpt_path=... split=test submission.format=argoverse1
 # It composes the training config (same groups: data=, raster=, model=, head=, preset=, ...);
 # the training run's config.yaml next to the checkpoint, when present, supplies the data,
@@ -12,15 +13,16 @@ defaults:
   - _self_
 
 task_name: evaluate
-ckpt_path: ???                # the checkpoint to evaluate (constant velocity: any path)
+ckpt_path: ???                # a .ckpt, or a training run folder: its best checkpoint on val
+                              # (metrics.json), else checkpoints/last.ckpt (constant velocity: any path)
 train_config: auto            # auto: <ckpt>/../../config.yaml if present | null | a path
-completion_ckpt: null         # a model=completion checkpoint; null: the fallback below
+completion_ckpt: null         # an experiment=completion checkpoint or run folder; null: the fallback below
 completion_fallback: constant_acceleration   # or linear (see home_lab.evaluation.completion)
 completion_pin_endpoint: true # the MLP's last position := the sampled endpoint (FDE/MR = the sampler's)
 split: val                    # train | val | test
 device: auto                  # auto (cuda if available) | cpu | cuda
 limit_batches: null           # evaluate only the first N batches
-oracle: auto                  # auto: <data.root>/<split>/oracle.h5 on the synthetic world | null | a path
+oracle: auto                  # auto: the synthetic world's <split folder>/oracle.h5 (val, test) | null | a path
 save_predictions: false       # write predictions.npz (every label's endpoints, trajectories, probabilities)
 evaluation:
   ks: [1, 6]                  # K of the headline metrics

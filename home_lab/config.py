@@ -7,9 +7,16 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+from typing import Final
+
 from omegaconf import OmegaConf
 
 from home_lab.raster.channels import ChannelLayout
+
+#: The repository's Hydra config folder, which every entry point composes from (an absolute
+#: path, so that the entry points also run when called in-process, e.g. from tests).
+CONFIG_DIR: Final = str(Path(__file__).resolve().parents[1] / "conf")
 
 
 def raster_channels(num_history: int) -> int:

@@ -17,10 +17,11 @@ import lightning as L
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
+from home_lab.config import CONFIG_DIR
 from home_lab.evaluation.pipeline import evaluate
 
 
-@hydra.main(version_base="1.3", config_path="../conf", config_name="evaluate")
+@hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="evaluate")
 def main(cfg: DictConfig) -> float | None:
     L.seed_everything(cfg.seed, workers=True)
     out: dict[str, Any] = evaluate(cfg, list(HydraConfig.get().overrides.task))

@@ -8,6 +8,7 @@ from omegaconf import DictConfig
 from rich.console import Console
 from rich.table import Table
 
+from home_lab.config import CONFIG_DIR
 from home_lab.data.preprocess import Summary, preprocess_split
 
 
@@ -30,7 +31,7 @@ def summary_table(summaries: list[Summary]) -> Table:
     return table
 
 
-@hydra.main(version_base="1.3", config_path="../conf", config_name="preprocess")
+@hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="preprocess")
 def main(cfg: DictConfig) -> None:
     console = Console(stderr=True)
     data = cfg.data

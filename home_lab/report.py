@@ -23,11 +23,12 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import MISSING, DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
+from home_lab.config import CONFIG_DIR
 from home_lab.reporting.build import Report, build_report
 
 #: The configs (absolute: Hydra reads a relative config_path as a package when ``main`` is
 #: called in-process instead of as ``python -m``).
-CONFIGS = Path(__file__).resolve().parents[1] / "conf"
+CONFIGS = Path(CONFIG_DIR)
 
 
 @dataclass
@@ -83,7 +84,7 @@ def report(opts: ReportOptions, command: str = "python -m home_lab.report") -> R
     return result
 
 
-@hydra.main(version_base="1.3", config_path=str(CONFIGS), config_name="report")
+@hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="report")
 def main(cfg: DictConfig) -> None:
     """Entry point: the report of ``conf/report.yaml`` with the command-line overrides."""
     overrides = list(HydraConfig.get().overrides.task)

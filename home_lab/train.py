@@ -19,6 +19,7 @@ from hydra.core.hydra_config import HydraConfig
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
+from home_lab.config import CONFIG_DIR
 from home_lab.io import write_json, write_text
 
 
@@ -70,7 +71,7 @@ def train(cfg: DictConfig, overrides: list[str] | None = None) -> dict[str, Any]
     return out
 
 
-@hydra.main(version_base="1.3", config_path="../conf", config_name="config")
+@hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="config")
 def main(cfg: DictConfig) -> float | None:
     out = train(cfg, list(HydraConfig.get().overrides.task))
     return out["val"].get("val/MR_6")  # the value a Hydra sweeper would minimise

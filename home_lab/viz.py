@@ -27,6 +27,7 @@ from hydra.utils import instantiate
 from omegaconf import MISSING, DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
+from home_lab.config import CONFIG_DIR
 from home_lab.raster.rasterizer import Rasterizer
 from home_lab.reporting.raster_picture import composite, load_sample, render_raster_png
 
@@ -34,7 +35,7 @@ __all__ = ["CONF_DIR", "composite", "draw", "load_rasterizer", "load_sample", "m
 
 #: The configs (absolute: Hydra reads a relative config_path as a package when ``main`` is
 #: called in-process instead of as ``python -m``).
-CONFIGS = Path(__file__).resolve().parents[1] / "conf"
+CONFIGS = Path(CONFIG_DIR)
 CONF_DIR = CONFIGS / "raster"
 
 
@@ -113,7 +114,7 @@ def draw(opts: VizOptions) -> Path:
     return out
 
 
-@hydra.main(version_base="1.3", config_path=str(CONFIGS), config_name="viz")
+@hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="viz")
 def main(cfg: DictConfig) -> None:
     """Entry point: draw the picture of ``conf/viz.yaml`` with the command-line overrides."""
     print(f"wrote {draw(options(cfg))}")

@@ -14,8 +14,10 @@ the others go on, the report then marks its cells missing and says why):
    the trade-off figure and Table I use ONE image-heatmap model, as in the paper (its
    Table III "Ours (MR)" row is Table II's image-heatmap row): the ``heatmap`` job of
    ``table2_output``; ``--only sampling`` trains it separately;
-3. ``python -m home_lab.evaluate ckpt_path=<best> sampler=all completion_ckpt=...`` on every
-   trained job (one network pass, every sampler, the oracle on the synthetic world);
+3. ``python -m home_lab.evaluate ckpt_path=<ckpt> split=<split> sampler=all completion_ckpt=...``
+   on every trained job (one network pass, every sampler, the oracle on the synthetic world),
+   with the protocol of :data:`PROTOCOL`: on the synthetic world the checkpoint chosen on val
+   scored on test; on Argoverse the paper's last checkpoint scored on val;
 4. ``python -m home_lab.report runs=<sweep dir> out=<out>``.
 
 Everything goes under ``--work`` (default ``multirun/reproduce/<scale>-<data>``), the log of
@@ -53,6 +55,21 @@ def base_overrides(scale: str, data: str, root: str | None) -> list[str]:
     elif root is not None:
         out.append(f"data.root={root}")
     return out
+
+
+# The evaluation protocol per data set: (split scored, checkpoint). The synthetic world
+# publishes its test futures: checkpoints are chosen on val and the test split is scored.
+# Argoverse 1 can only be scored on val (its test server is gone): the paper's protocol, a
+# fixed number of epochs and the last checkpoint. Argoverse 2: the same until its test split
+# is scored locally.
+PROTOCOL = {"synth": ("test", "best"), "argoverse1": ("val", "last"), "argoverse2": ("val", "last")}
+
+
+def checkpoint_of(job: Path, which: str) -> str:
+    """The job's checkpoint chosen on val (``best``) or its last one."""
+    if which == "best":
+        return str(json.loads((job / "metrics.json").read_text())["best_checkpoint"])
+    return str(job / "checkpoints" / "last.ckpt")
 
 
 def step(name: str, args: list[str], logs: Path, dry_run: bool) -> bool:
@@ -118,10 +135,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         ok &= step(sweep, ["home_lab.train", "-m", f"+sweep={sweep}", f"seed={a.seeds}",
                            f"hydra.sweep.dir={sweep_dir}", *LAUNCHERS[a.launcher], *base],
                    logs, a.dry_run)  # fmt: skip
+        split, which = PROTOCOL[a.data]
         for job in [] if a.dry_run else trained_jobs(sweep_dir):
-            ckpt = json.loads((job / "metrics.json").read_text())["best_checkpoint"]
-            ok &= step(f"evaluate-{sweep}-{job.name}", ["home_lab.evaluate", f"ckpt_path={ckpt}",
-                       "sampler=all", f"hydra.run.dir={work / 'evaluate' / f'{sweep}-{job.name}'}",
+            ok &= step(f"evaluate-{sweep}-{job.name}", ["home_lab.evaluate",
+                       f"ckpt_path={checkpoint_of(job, which)}", f"split={split}", "sampler=all",
+                       f"hydra.run.dir={work / 'evaluate' / f'{sweep}-{job.name}'}",
                        *completion], logs, a.dry_run)  # fmt: skip
     runs = work.relative_to(REPO) if work.is_relative_to(REPO) else work  # as the report says
     ok &= step("report", ["home_lab.report", f"runs={runs}", f"out={a.out}"], logs, a.dry_run)

@@ -14,6 +14,8 @@ source:
   n_test: ${preset.world.n_test}
   seed: ${preset.world.seed}
   oracle_rollouts: ${preset.world.oracle_rollouts}
+  oracle_splits: [val, test]
+  test_futures: true        # the test split is scored (checkpoints are chosen on val)
   workers: ${data.preprocess_workers}
   num_history: ${data.num_history}
   lane_width_m: 3.8

@@ -16,7 +16,13 @@ from home_lab.evaluation.calibration import reliability_figure
 from home_lab.evaluation.completion import Completion
 from home_lab.evaluation.oracle import OracleForecaster
 from home_lab.evaluation.runner import EvalResult, Evaluator
-from home_lab.evaluation.setup import load_completion, load_module, merge_train_config, train_run_of
+from home_lab.evaluation.setup import (
+    load_completion,
+    load_module,
+    merge_train_config,
+    resolve_checkpoint,
+    train_run_of,
+)
 from home_lab.evaluation.submission import to_city, write_argoverse1, write_argoverse2
 from home_lab.geometry import Grid
 from home_lab.io import atomic_path, write_json, write_text
@@ -47,15 +53,16 @@ def _train_config(cfg: DictConfig, overrides: list[str]) -> Path | None:
     return train_run_of(ckpt)
 
 
-def _oracle(cfg: DictConfig, grid: Grid | None) -> OracleForecaster | None:
+def _oracle(cfg: DictConfig, grid: Grid | None, source: Any) -> OracleForecaster | None:
+    """The oracle of ``cfg.oracle``: auto = the source's own for this split (the synthetic
+    world's ``oracle.h5``), null = none, or a path."""
     choice = cfg.get("oracle", "auto")
     if choice is None or grid is None:
         return None
     if choice == "auto":
-        if OmegaConf.select(cfg, "data.name") != "synth":
-            return None
-        path = Path(cfg.data.root) / cfg.split / "oracle.h5"
-        if not path.is_file():
+        find = getattr(source, "oracle_path", None)  # only the synthetic world has an oracle
+        path = None if find is None else find(cfg.split)
+        if path is None or not path.is_file():
             return None
     else:
         path = Path(choice)
@@ -117,6 +124,10 @@ def evaluate(cfg: DictConfig, overrides: list[str]) -> dict[str, Any]:
     fmt = cfg.submission.format
     if fmt is not None and fmt not in FORMATS:
         raise ValueError(f"submission.format: expected null or one of {FORMATS}, got {fmt!r}")
+    OmegaConf.set_struct(cfg, False)
+    cfg.ckpt_path = str(resolve_checkpoint(cfg.ckpt_path))
+    if cfg.completion_ckpt is not None:
+        cfg.completion_ckpt = str(resolve_checkpoint(cfg.completion_ckpt, "completion_ckpt"))
     train_run = _train_config(cfg, overrides)
     run_dir = Path(cfg.run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
@@ -145,7 +156,7 @@ def evaluate(cfg: DictConfig, overrides: list[str]) -> dict[str, Any]:
         module, completion, sampler, ks=list(ev_cfg.ks), k_max=ev_cfg.k_max,
         probability_radius_m=ev_cfg.probability_radius_m,
         calibration_label=ev_cfg.calibration_label, calibration_bins=ev_cfg.calibration_bins,
-        oracle=_oracle(cfg, module.forecaster.heatmap_grid), keep=keep,
+        oracle=_oracle(cfg, module.forecaster.heatmap_grid, datamodule.source), keep=keep,
         exact_curve=bool(ev_cfg.get("exact_curve", False)),
     )  # fmt: skip
     result = evaluator.run(_batches(loader, cfg.limit_batches, device))

@@ -83,15 +83,38 @@ class Scores:
         """(N,) values of every metric of ``label``."""
         return {k: np.concatenate(v) for k, v in self.values[label].items()}
 
-    def summary(self) -> dict[str, dict[str, object]]:
-        """{label: {metric: mean, "MR_k": {"1": ..}, "minFDE_k": {"1": ..}}} as plain floats."""
+    def summary(self, reference: str = "mr") -> dict[str, dict[str, object]]:
+        """{label: {metric: mean, "MR_k": {"1": ..}, "minFDE_k": {"1": ..}, "se": {..},
+        "se_vs_mr": {..}}} as plain floats.
+
+        ``se`` holds the standard error of each headline metric's mean over the scenes
+        (sample standard deviation / sqrt(N)); ``se_vs_<reference>`` the standard error of
+        the per-scene difference to the ``reference`` label on the same scenes (a paired
+        comparison, much tighter than two independent errors when both labels miss the same
+        scenes); both are NaN with fewer than two scenes.
+        """
         out: dict[str, dict[str, object]] = {}
+        ref = self.per_sample(reference) if reference in self.values else None
         for label in self.values:
-            flat = {k: float(np.mean(v)) if len(v) else float("nan")
-                    for k, v in self.per_sample(label).items()}  # fmt: skip
+            per = self.per_sample(label)
+            flat = {k: float(np.mean(v)) if len(v) else float("nan") for k, v in per.items()}
             entry: dict[str, object] = {k: v for k, v in flat.items() if "@" not in k}
             for curve in ("MR_k", "minFDE_k"):
                 pairs = [(int(k.split("@")[1]), v) for k, v in flat.items() if k.startswith(curve)]
                 entry[curve] = {str(k): v for k, v in sorted(pairs)}
+            headline = [k for k in per if "@" not in k]
+            entry["se"] = {k: standard_error(per[k]) for k in headline}
+            if ref is not None and label != reference:
+                entry[f"se_vs_{reference}"] = {
+                    k: standard_error(per[k] - ref[k])
+                    for k in headline
+                    if k in ref and len(ref[k]) == len(per[k])
+                }
             out[label] = entry
         return out
+
+
+def standard_error(values: np.ndarray) -> float:
+    """Standard error of the mean of (N,) values (NaN for N < 2)."""
+    n = len(values)
+    return float(np.std(values, ddof=1) / np.sqrt(n)) if n >= 2 else float("nan")

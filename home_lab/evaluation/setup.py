@@ -17,6 +17,7 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
 from home_lab.checkpoints import load_checkpoint, read_checkpoint
+from home_lab.io import read_json
 from home_lab.lit_module import HomeLitModule
 from home_lab.models.completion import TrajectoryCompletion
 
@@ -28,6 +29,28 @@ def train_run_of(ckpt_path: Path) -> Path | None:
     """The training run dir of ``<run>/checkpoints/x.ckpt`` if it holds a config.yaml."""
     run = Path(ckpt_path).resolve().parent.parent
     return run if (run / "config.yaml").is_file() else None
+
+
+def resolve_checkpoint(path: str | Path, field: str = "ckpt_path") -> Path:
+    """A checkpoint file, or a training run folder -> the checkpoint it chose on val.
+
+    A run folder's ``metrics.json`` names its best checkpoint (by the monitored val metric);
+    without one, its ``checkpoints/last.ckpt``. Other paths are returned as they are.
+    """
+    p = Path(path)
+    if not p.is_dir():
+        return p
+    metrics = p / "metrics.json"
+    best = read_json(metrics).get("best_checkpoint") if metrics.is_file() else None
+    if best and Path(best).is_file():
+        return Path(best)
+    last = p / "checkpoints" / "last.ckpt"
+    if last.is_file():
+        return last
+    raise FileNotFoundError(
+        f"{field}: {p} is a folder without a best checkpoint in metrics.json and without "
+        "checkpoints/last.ckpt (expected a .ckpt file or a training run folder)"
+    )
 
 
 def chosen_keys(overrides: Sequence[str]) -> set[str]:

@@ -2,7 +2,7 @@
 
     >>> build_report([Path("multirun"), Path("runs")], Path("reports"))  # doctest: +SKIP
 
-``home_lab.demo`` can call it on ``runs/demo`` to end ``make demo`` with a small report.
+``make demo`` ends with ``python -m home_lab.report runs=runs/demo out=reports/demo``.
 """
 
 from __future__ import annotations

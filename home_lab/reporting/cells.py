@@ -147,3 +147,39 @@ def cell(runs: Sequence[RunRecord], label: str, key: str) -> Cell:
 def row(runs: Sequence[RunRecord], label: str, keys: Sequence[str]) -> list[Cell]:
     """The cells of one row."""
     return [cell(runs, label, key) for key in keys]
+
+
+def cell_se(
+    runs: Sequence[RunRecord], label: str, key: str, paired_with: str | None = None
+) -> float | None:
+    """Standard error of a cell's mean (or of its difference to ``paired_with``'s cell).
+
+    Each evaluation records the scene-sampling SE of its means (``se``) and of its paired
+    differences to the MR label on the same scenes (``se_vs_mr``); over several runs (seeds)
+    the cell is their mean, whose variance adds the runs' spread:
+    ``SE^2 = mean(se_i^2) / n + var(values) / n``. None if no run recorded an SE.
+    """
+    group = "se" if paired_with is None else f"se_vs_{paired_with}"
+    ses: list[float] = []
+    values: list[float] = []
+    for run in runs:
+        metrics, _ = run_metrics(run, label)
+        se = None if metrics is None else lookup(metrics, f"{group}.{key}")
+        if metrics is None or se is None:
+            continue
+        value = lookup(metrics, key)
+        if paired_with is not None:
+            ref, _ = run_metrics(run, paired_with)
+            base = None if ref is None else lookup(ref, key)
+            value = None if value is None or base is None else value - base
+        if value is not None:
+            ses.append(se)
+            values.append(value)
+    n = len(ses)
+    if n == 0:
+        return None
+    var = sum(s * s for s in ses) / n / n
+    if n >= 2:
+        mean = sum(values) / n
+        var += sum((v - mean) ** 2 for v in values) / (n - 1) / n
+    return math.sqrt(var)

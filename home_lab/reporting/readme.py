@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
-from home_lab.reporting.cells import Cell, pick_runs, run_metrics
+from home_lab.reporting.cells import Cell, cell_se, pick_runs, run_metrics
 from home_lab.reporting.collect import RunRecord
 from home_lab.reporting.figures import Figure, tradeoff_points
 from home_lab.reporting.latex import format_value
@@ -23,33 +24,83 @@ def _pct(v: float | None) -> str:
     return "--" if v is None else f"{100 * v:.1f}%"
 
 
-def _noise(records: Sequence[RunRecord], p: float | None, margin: float) -> str:
-    """`` (within noise)`` when ``margin`` is under two standard errors of an MR of ``p``."""
+#: The scale that decides what the demo cannot: ``make reproduce SCALE=medium`` scores this
+#: many test scenes (three seeds with ``--seeds 0,1,2``).
+MEDIUM_SCENES = 2000
+
+
+@dataclass
+class Comparison:
+    """``margin`` (> 0: the claim's direction) and its standard error ``se`` (None: unknown),
+    a rate (printed in percentage points) or a distance in metres (``metres``)."""
+
+    name: str
+    margin: float
+    se: float | None
+    metres: bool = False
+
+    def text(self) -> str:
+        scale, unit, digits = (1.0, "m", 3) if self.metres else (100.0, "points", 1)
+        two_se = "2 SE unknown" if self.se is None else f"2 SE = {2 * scale * self.se:.{digits}f}"
+        return f"{self.name} margin {scale * self.margin:+.{digits}f} {unit}, {two_se}"
+
+
+def _scenes(records: Sequence[RunRecord]) -> int:
     runs = pick_runs(records, "heatmap", HEATMAP_SWEEPS)
     evs = [e for r in runs for e in ([r] if r.kind == "evaluation" else r.evaluations) if e.ok]
-    n = int(evs[0].metrics.get("num_samples") or 0) if evs else 0
-    if p is None or n == 0:
-        return ""
-    two_se = 2 * (p * (1 - p) / n) ** 0.5
-    within = "within" if abs(margin) < two_se else "beyond"
-    return f"; margin {100 * margin:.1f} points, {within} 2 SE = {100 * two_se:.1f} points"
+    return (
+        int(evs[0].metrics.get("num_labelled") or evs[0].metrics.get("num_samples") or 0)
+        if evs
+        else 0
+    )
+
+
+def decide(comparisons: Sequence[Comparison], n_scenes: int) -> str:
+    """``holds`` when every margin is beyond two SE in the claim's direction, ``does not hold``
+    when one is beyond two SE against it, otherwise undecided at this scale (with the scale
+    that would decide it); followed by each margin and its 2 SE."""
+    detail = "; ".join(c.text() for c in comparisons)
+    known = [c for c in comparisons if c.se is not None]
+    if len(known) == len(comparisons) and all(c.margin > 2 * c.se for c in known):  # type: ignore[operator]
+        return f"**holds** beyond noise ({detail})"
+    if any(c.margin < -2 * c.se for c in known):  # type: ignore[operator]
+        return f"**does not hold** beyond noise ({detail})"
+    hint = ""
+    if n_scenes and n_scenes < MEDIUM_SCENES:
+        shrink = (n_scenes / MEDIUM_SCENES) ** 0.5
+        hint = (
+            f"; {MEDIUM_SCENES} scenes shrink 2 SE by {1 / shrink:.1f}x: "
+            "`make reproduce SCALE=medium` is the scale that decides it"
+        )
+    why = "within noise" if len(known) == len(comparisons) else "no standard error recorded"
+    return f"**undecided at this scale** ({n_scenes} scenes, {why}: {detail}{hint})"
+
+
+def _row_runs(result: TableResult, i: int) -> tuple[Sequence[RunRecord], str]:
+    return result.runs[i], result.spec.rows[i].sampler
 
 
 def expectations(tables: dict[str, TableResult], records: Sequence[RunRecord]) -> list[str]:
-    """The paper's three qualitative claims, checked on the measured values."""
+    """The paper's three qualitative claims, decided only beyond two standard errors."""
     lines = []
+    n = _scenes(records)
     t2 = tables["table2_output"]
     reg, scal, img = (_value(t2, i, "MR_6") for i in range(3))
     if reg is None or (scal is None and img is None):
         lines.append("- Heatmap heads beat regression on MR_6: **cannot tell** (cells missing).")
     else:
-        beats = [v < reg for v in (scal, img) if v is not None]
-        verdict = "holds" if all(beats) else "does not hold"
-        margin = min(reg - v for v in (scal, img) if v is not None)
+        runs_reg, label_reg = _row_runs(t2, 0)
+        se_reg = cell_se(runs_reg, label_reg, "MR_6")
+        comps = []
+        for i, (name, v) in enumerate((("scalar-bottleneck", scal), ("image", img)), start=1):
+            if v is None:
+                continue
+            se = cell_se(*_row_runs(t2, i), "MR_6")
+            both = None if se is None or se_reg is None else (se**2 + se_reg**2) ** 0.5
+            comps.append(Comparison(f"{name} heatmap", reg - v, both))
         lines.append(
-            f"- Heatmap heads beat regression on MR_6: **{verdict}** (regression {_pct(reg)}, "
-            f"scalar-bottleneck heatmap {_pct(scal)}, image heatmap {_pct(img)}"
-            f"{_noise(records, reg, margin)})."
+            f"- Heatmap heads beat regression on MR_6 (regression {_pct(reg)}, scalar-bottleneck "
+            f"heatmap {_pct(scal)}, image heatmap {_pct(img)}): {decide(comps, n)}."
         )
     t3 = tables["table3_sampling"]
     mr6 = [_value(t3, i, "MR_6") for i in range(4)]
@@ -57,14 +108,13 @@ def expectations(tables: dict[str, TableResult], records: Sequence[RunRecord]) -
     if any(v is None for v in mr6):
         lines.append("- MR sampler has the lowest MR_6 of the four: **cannot tell** (missing).")
     else:
-        best = min(v for v in mr6 if v is not None)
-        ties = sum(v == best for v in mr6)
-        verdict = "does not hold" if mr6[2] != best else ("holds" if ties == 1 else "ties")
-        vals = ", ".join(f"{n} {_pct(v)}" for n, v in zip(names, mr6, strict=True))
-        others = min(v for i, v in enumerate(mr6) if i != 2 and v is not None)
-        assert mr6[2] is not None
-        vals += _noise(records, mr6[2], others - mr6[2])
-        lines.append(f"- MR sampler has the lowest MR_6 of the four: **{verdict}** ({vals}).")
+        vals = ", ".join(f"{n_} {_pct(v)}" for n_, v in zip(names, mr6, strict=True))
+        comps = []
+        for i in (0, 1, 3):
+            runs, label = _row_runs(t3, i)
+            se = cell_se(runs, label, "MR_6", paired_with="mr")
+            comps.append(Comparison(f"vs {names[i]}", mr6[i] - mr6[2], se))  # type: ignore[operator]
+        lines.append(f"- MR sampler has the lowest MR_6 of the four ({vals}): {decide(comps, n)}.")
     points, _ = tradeoff_points(records)
     if len(points) < 2:
         lines.append("- Each FDE iteration lowers minFDE_6 and raises MR_6: **cannot tell**.")
@@ -72,12 +122,20 @@ def expectations(tables: dict[str, TableResult], records: Sequence[RunRecord]) -
         steps = list(zip(points[:-1], points[1:], strict=True))
         lower = sum(b[1] < a[1] for a, b in steps)
         raise_ = sum(b[2] >= a[2] for a, b in steps)
-        verdict = "holds" if lower == raise_ == len(steps) else "does not hold everywhere"
         curve = ", ".join(f"L={L}: {f:.3f} m / {_pct(m)}" for L, f, m in points)
+        runs = pick_runs(records, "heatmap", ("tradeoff",) + HEATMAP_SWEEPS)
+        (l0, f0, m0), (ll, fl, ml) = points[0], points[-1]
+        label = f"fde_L{ll}"
+        comps = [
+            Comparison(
+                f"minFDE_6 L={l0}->{ll}", f0 - fl, cell_se(runs, label, "minFDE_6", "mr"), True
+            ),
+            Comparison(f"MR_6 L={l0}->{ll}", ml - m0, cell_se(runs, label, "MR_6", "mr")),
+        ]
         lines.append(
-            f"- Each FDE iteration lowers minFDE_6 and raises MR_6: **{verdict}** "
-            f"({lower}/{len(steps)} steps lower minFDE_6, {raise_}/{len(steps)} do not lower "
-            f"MR_6; {curve})."
+            f"- FDE iterations trade MR_6 for minFDE_6 (lower minFDE_6, higher MR_6 from L={l0} "
+            f"to L={ll}): {decide(comps, n)}; step by step {lower}/{len(steps)} lower minFDE_6, "
+            f"{raise_}/{len(steps)} do not lower MR_6 ({curve})."
         )
     return lines
 
@@ -194,6 +252,22 @@ def failures(records: Sequence[RunRecord]) -> list[str]:
             for r in bad]  # fmt: skip
 
 
+def protocol_line(runs: Sequence[Sequence[RunRecord]]) -> str:
+    """Which split the table's evaluations scored, and which checkpoint they took."""
+    seen = set()
+    for row in runs:
+        for rec in row:
+            if rec.kind == "evaluation" and rec.metrics:
+                ckpt = Path(str(rec.metrics.get("checkpoint", ""))).name
+                which = (
+                    "the last checkpoint" if ckpt == "last.ckpt" else "the checkpoint chosen on val"
+                )
+                seen.add(f"the {rec.metrics.get('split', '?')} split ({which})")
+    if not seen:
+        return "Scored on: validation metrics of the training runs (no evaluation run)."
+    return "Scored on: " + "; ".join(sorted(seen)) + "."
+
+
 def render_readme(
     tables: dict[str, TableResult],
     markdown: dict[str, str],
@@ -210,7 +284,8 @@ def render_readme(
         f"Generated by `{report_cmd}` (code {code_version}) from the runs' `metrics.json`,",
         "configs and CSV logs only; do not edit. Miss rates in percent in tables, distances in m.",
         "Each table cell is ours / the paper's value (Argoverse 1; the paper's Table I is on",
-        "the test set, ours on val). Missing cells (--) say why below their table.",
+        "its test set, Tables II and III on val; the split and checkpoint of ours are named",
+        "under each table). Missing cells (--) say why below their table.",
         "",
         "## What the paper leads us to expect, measured",
         "",
@@ -223,6 +298,8 @@ def render_readme(
             "",
             f"LaTeX: [`{name}.tex`]({name}.tex). Runs behind it:",
             *_commands(result.runs),
+            "",
+            protocol_line(result.runs),
             "",
             markdown[name],
             "",

@@ -1,6 +1,6 @@
 """CLI: ``python -m home_lab.synth out=DIR n_train=N n_val=N n_test=N seed=S [workers=W]``.
 
-Config: ``conf/synth/default.yaml`` (Hydra; any key can be overridden as ``key=value``).
+Config: ``conf/synth.yaml`` (Hydra; any key can be overridden as ``key=value``).
 """
 
 from __future__ import annotations
@@ -10,11 +10,12 @@ from pathlib import Path
 import hydra
 from omegaconf import DictConfig
 
+from home_lab.config import CONFIG_DIR
 from home_lab.evaluation.oracle_scoring import format_report, multimodality_report
 from home_lab.synth.generate import generate
 
 
-@hydra.main(version_base="1.3", config_path="../../conf/synth", config_name="default")
+@hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="synth")
 def main(cfg: DictConfig) -> None:
     """Generate the synthetic world described by ``cfg`` and print the oracle report."""
     out = Path(str(cfg.out))
@@ -26,6 +27,7 @@ def main(cfg: DictConfig) -> None:
         seed=int(cfg.seed),
         oracle_rollouts=int(cfg.oracle_rollouts),
         oracle_splits=tuple(str(s) for s in cfg.oracle_splits),
+        test_futures=bool(cfg.test_futures),
         workers=int(cfg.workers),
         progress=bool(cfg.progress),
     )

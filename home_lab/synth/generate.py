@@ -5,7 +5,7 @@ Output under ``out``::
     map_files/                 Argoverse 1 map files of both cities
     train/data/<id>.csv        50-step sequences
     val/data/<id>.csv          50-step sequences
-    test_obs/data/<id>.csv     20-step sequences (no future)
+    test_obs/data/<id>.csv     20-step sequences (no future), or 50 with ``test_futures``
     <split>/oracle.h5          oracle futures (see :mod:`home_lab.synth.oracle`), if requested
     <split>/synth_meta.csv     seq_id, city, target_off_lane, attempt per sequence
 
@@ -67,12 +67,17 @@ def _get_world(seed: int) -> SynthWorld:
 
 
 def run_chunk(
-    seed: int, split: str, indices: list[int], folder: Path, oracle_rollouts: int
+    seed: int,
+    split: str,
+    indices: list[int],
+    folder: Path,
+    oracle_rollouts: int,
+    test_futures: bool = False,
 ) -> ChunkResult:
     """Simulate, write the CSVs of, and (optionally) roll out one chunk of sequences."""
     world = _get_world(seed)
     records = simulate_batch(world, split, indices)
-    steps = AV1_HISTORY_STEPS if split == "test" else NUM_STEPS
+    steps = AV1_HISTORY_STEPS if split == "test" and not test_futures else NUM_STEPS
     meta, oracle = [], []
     for rec in records:
         write_csv(rec, folder, steps)
@@ -90,12 +95,12 @@ def run_chunk(
     return ChunkResult(meta, oracle)
 
 
-def _star(args: tuple[int, str, list[int], Path, int]) -> ChunkResult:
+def _star(args: tuple[int, str, list[int], Path, int, bool]) -> ChunkResult:
     return run_chunk(*args)
 
 
 def _results(
-    tasks: list[tuple[int, str, list[int], Path, int]], workers: int, seed: int
+    tasks: list[tuple[int, str, list[int], Path, int, bool]], workers: int, seed: int
 ) -> Iterator[ChunkResult]:
     if workers <= 1:
         yield from map(_star, tasks)
@@ -116,6 +121,7 @@ def generate(
     oracle_splits: tuple[str, ...] = ("val",),
     workers: int = 1,
     progress: bool = True,
+    test_futures: bool = False,
 ) -> dict[str, int]:
     """Write a synthetic Argoverse 1 dataset under ``out``.
 
@@ -124,9 +130,14 @@ def generate(
         n_train, n_val, n_test: sequences per split.
         seed: world seed; everything is a deterministic function of it.
         oracle_rollouts: R rollouts per sequence for the oracle (0: no oracle).
-        oracle_splits: splits that get an ``oracle.h5`` (the test split never does).
+        oracle_splits: splits that get an ``oracle.h5`` (the test split only with
+            ``test_futures``).
         workers: processes (the output does not depend on it).
         progress: show a progress bar.
+        test_futures: write the test split's whole sequences (50 steps), so that it can be
+            scored like val (the synthetic world publishes its test futures, as Argoverse 2
+            does); False: the Argoverse 1 test layout, 20 observed steps. The sequences are
+            the same either way; only their last 30 steps are written or not.
 
     Returns:
         Sequences written per split.
@@ -145,6 +156,7 @@ def generate(
         MofNCompleteColumn(),
         TimeRemainingColumn(),
     )
+    scoreable = {"train": True, "val": True, "test": test_futures}  # splits with futures
     with Progress(*columns, disable=not progress) as bar:
         job = bar.add_task("synth", total=total)
         for split, n in counts.items():
@@ -154,9 +166,10 @@ def generate(
                 split,
                 n,
                 seed,
-                oracle_rollouts if split in oracle_splits and split != "test" else 0,
+                oracle_rollouts if split in oracle_splits and scoreable[split] else 0,
                 workers,
                 lambda k: bar.advance(job, k),
+                test_futures,
             )
     return counts
 
@@ -169,6 +182,7 @@ def _write_split(
     rollouts_r: int,
     workers: int,
     advance: Callable[[int], object],
+    test_futures: bool = False,
 ) -> None:
     """Write one split: CSVs (by the workers), then oracle.h5 and synth_meta.csv (streamed)."""
     folder = out / SPLIT_DIRS[split]
@@ -176,7 +190,7 @@ def _write_split(
     split_root = folder.parent
     chunk = ORACLE_CHUNK if rollouts_r > 0 else CHUNK
     tasks = [
-        (seed, split, list(range(i, min(i + chunk, n))), folder, rollouts_r)
+        (seed, split, list(range(i, min(i + chunk, n))), folder, rollouts_r, test_futures)
         for i in range(0, n, chunk)
     ]
     writer: OracleWriter | None = None  # opened after the workers fork

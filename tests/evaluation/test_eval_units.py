@@ -220,3 +220,21 @@ def test_mlp_completion_pins_the_endpoint() -> None:
     with torch.no_grad():
         assert torch.allclose(raw, mlp(hist, ends))
     assert Completion(mlp, 30).name == "mlp"
+
+
+def test_scores_record_standard_errors_and_paired_differences() -> None:
+    """se = std(ddof=1) / sqrt(N); se_vs_mr the same of the per-scene difference to mr."""
+    from home_lab.evaluation.scoring import Scores
+
+    rng = np.random.default_rng(4)
+    mr = (rng.random(50) < 0.3).astype(float)
+    other = np.where(rng.random(50) < 0.1, 1.0 - mr, mr)  # mostly the same misses as mr
+    scores = Scores()
+    scores.add("mr", {"MR_6": torch.tensor(mr)})
+    scores.add("nms", {"MR_6": torch.tensor(other)})
+    out = scores.summary()
+    assert out["mr"]["se"]["MR_6"] == pytest.approx(mr.std(ddof=1) / np.sqrt(50))  # type: ignore[index]
+    paired = out["nms"]["se_vs_mr"]["MR_6"]  # type: ignore[index]
+    assert paired == pytest.approx((other - mr).std(ddof=1) / np.sqrt(50))
+    assert paired < out["nms"]["se"]["MR_6"]  # type: ignore[index]  # pairing removes shared noise
+    assert "se_vs_mr" not in out["mr"]

@@ -120,7 +120,9 @@ def test_evaluate_all_samplers(trained: tuple[Path, Path]) -> None:
     assert set(m["samplers"]) == LABELS and set(m["oracle"]) == LABELS
     for entry in [*m["samplers"].values(), *m["oracle"].values()]:
         check_sampler_entry(entry)
-    assert m["samplers"]["fde_L0"] == m["samplers"]["mr"]
+    fde0 = dict(m["samplers"]["fde_L0"])
+    assert set(fde0.pop("se_vs_mr").values()) == {0.0}  # L = 0 is the MR sampler, scene by scene
+    assert fde0 == m["samplers"]["mr"]
     assert m["oracle"]["mr"]["MR_6"] <= m["samplers"]["mr"]["MR_6"]
     cal = m["calibration"]
     assert len(cal["bins"]) == 11 and sum(cal["count"]) == m["num_labelled"] == 8
@@ -150,10 +152,13 @@ def test_test_split_submissions(trained: tuple[Path, Path]) -> None:
     root, ckpt = trained
     base = [f"ckpt_path={ckpt}", "split=test", "submission.sampler=fde_L4"]
     m = run_eval(root, "sub1", [*base, "submission.format=argoverse1"])
-    assert m["samplers"] == {} and m["num_labelled"] == 0 and m["num_samples"] == 3
+    # the synthetic world publishes its test futures: the test split is scored, with its
+    # oracle, and the submission is written all the same
+    assert m["num_labelled"] == 3 and m["num_samples"] == 3 and "fde_L4" in m["samplers"]
+    assert m["oracle"] is not None and "mr" in m["oracle"]
     with h5py.File(root / "sub1" / "submission_av1.h5", "r") as f:
         rows = f["argoverse_forecasting"][()]
-    start = last_observed(root, "test_obs")  # the test split's CSVs (observed part only)
+    start = last_observed(root, "test_obs")  # the test split's CSVs (their step 19)
     assert len(start) == 3
     assert rows.shape == (3 * 6 * 30, 4)
     for sid, pos in start.items():

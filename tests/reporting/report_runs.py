@@ -87,6 +87,9 @@ def sampler_metrics(rng: np.random.Generator, k_max: int = 10) -> dict[str, Any]
     out["minFDE_k"] = {
         str(k + 1): float(v) for k, v in enumerate(np.sort(rng.uniform(0.5, 4, k_max))[::-1])
     }
+    headline = [k for k in out if "_k" not in k]
+    out["se"] = {k: float(rng.uniform(0.001, 0.02)) for k in headline}
+    out["se_vs_mr"] = {k: float(rng.uniform(0.001, 0.02)) for k in headline}
     return out
 
 

@@ -166,10 +166,23 @@ def test_readme_figures_and_expectations(runs: dict[str, Any]) -> None:
     s = runs["eval"]["samplers"]
     fde = [s[f"fde_L{i}"]["minFDE_6"] for i in range(8)]
     lower = sum(b < a for a, b in zip(fde[:-1], fde[1:], strict=True))
-    assert f"{lower}/7 steps lower minFDE_6" in text
-    mr6 = [s[k]["MR_6"] for k in ("nms", "kmeans", "mr", "fde_L6")]
-    verdict = "holds" if mr6[2] < min(mr6[:2] + mr6[3:]) else "does not hold"
-    assert f"lowest MR_6 of the four: **{verdict}**" in text
+    assert f"step by step {lower}/7 lower minFDE_6" in text
+    # decided only beyond two (paired) standard errors, as a numpy reference decides it
+    others = ("nms", "kmeans", "fde_L6")
+    margins = [s[k]["MR_6"] - s["mr"]["MR_6"] for k in others]
+    two_se = [2 * s[k]["se_vs_mr"]["MR_6"] for k in others]
+    if all(m > t for m, t in zip(margins, two_se, strict=True)):
+        verdict = "holds"
+    elif any(m < -t for m, t in zip(margins, two_se, strict=True)):
+        verdict = "does not hold"
+    else:
+        verdict = "undecided at this scale"
+    claim = next(line for line in text.splitlines() if "lowest MR_6 of the four" in line)
+    assert f"**{verdict}" in claim
+    for m, t in zip(margins, two_se, strict=True):
+        assert f"margin {100 * m:+.1f} points, 2 SE = {100 * t:.1f}" in claim
+    if verdict == "undecided at this scale":  # 40 scenes: the report names the deciding scale
+        assert "`make reproduce SCALE=medium` is the scale that decides it" in claim
     oracle_mr6 = runs["eval"]["oracle"]["mr"]["MR_6"]
     assert f"{100 * oracle_mr6:.1f}" in text.split("against the oracle")[1]
 
@@ -207,3 +220,25 @@ def test_bad_inputs_name_the_file_and_field(tmp_path: Path) -> None:
     (run / "metrics.json").write_text("[1, 2]")
     with pytest.raises(ReportError, match="metrics.json: expected a JSON object"):
         collect_runs([tmp_path])
+
+
+@pytest.mark.parametrize(
+    ("margins", "ses", "verdict"),
+    [
+        ([0.05, 0.04], [0.01, 0.015], "**holds** beyond noise"),
+        ([0.05, -0.04], [0.01, 0.015], "**does not hold** beyond noise"),
+        ([0.05, 0.01], [0.01, 0.015], "**undecided at this scale**"),
+        ([0.05, 0.04], [0.01, None], "**undecided at this scale**"),
+    ],
+    ids=["all-beyond", "one-against", "one-within", "se-unknown"],
+)
+def test_claims_are_decided_beyond_two_standard_errors(
+    margins: list[float], ses: list[float | None], verdict: str
+) -> None:
+    from home_lab.reporting.readme import Comparison, decide
+
+    pairs = enumerate(zip(margins, ses, strict=True))
+    text = decide([Comparison(f"c{i}", m, s) for i, (m, s) in pairs], 200)
+    assert text.startswith(verdict)
+    if "undecided" in verdict:
+        assert "200 scenes" in text and "SCALE=medium" in text

@@ -69,7 +69,7 @@ def test_oracle_file_roundtrip(tmp_path: Path) -> None:
         w.add(k, "SYN", v[0, 0], v)
         assert not (tmp_path / "oracle.h5").exists()  # only the temporary file so far
     w.close()
-    assert not (tmp_path / "oracle.h5.tmp").exists()
+    assert not [p for p in tmp_path.iterdir() if p.name != "oracle.h5"]  # no temporary left
     got = load_oracle(tmp_path / "oracle.h5")
     assert got.keys() == fut.keys()
     for k in fut:

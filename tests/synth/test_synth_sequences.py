@@ -95,3 +95,24 @@ def test_cli_writes_the_layout(tmp_path: Path) -> None:
     assert len(list((out / "train/data").glob("*.csv"))) == 2
     assert len(list((out / "test_obs/data").glob("*.csv"))) == 1
     assert (out / "val/oracle.h5").is_file() and (out / "map_files").is_dir()
+    assert not (out / "test_obs/oracle.h5").exists()  # the Argoverse 1 test layout
+    (test_csv,) = (out / "test_obs/data").glob("*.csv")
+    assert len(pd.read_csv(test_csv).query("OBJECT_TYPE == 'AGENT'")) == 20
+
+
+def test_test_futures_make_the_test_split_scoreable(tmp_path: Path) -> None:
+    """With test_futures the test split holds the same sequences, whole, and its oracle."""
+    from home_lab.synth.generate import generate
+
+    common = dict(n_train=0, n_val=0, n_test=2, seed=5, oracle_rollouts=4, progress=False)
+    generate(tmp_path / "obs", oracle_splits=("val", "test"), **common)  # type: ignore[arg-type]
+    generate(tmp_path / "full", oracle_splits=("val", "test"), test_futures=True, **common)  # type: ignore[arg-type]
+    assert not (tmp_path / "obs/test_obs/oracle.h5").exists()
+    assert (tmp_path / "full/test_obs/oracle.h5").is_file()
+    for obs in sorted((tmp_path / "obs/test_obs/data").glob("*.csv")):
+        short = pd.read_csv(obs)
+        whole = pd.read_csv(tmp_path / "full/test_obs/data" / obs.name)
+        agent = whole.query("OBJECT_TYPE == 'AGENT'")
+        assert len(agent) == 50
+        first_20 = whole[short.TIMESTAMP.max() >= whole.TIMESTAMP].reset_index(drop=True)
+        pd.testing.assert_frame_equal(first_20, short)  # the same observed part

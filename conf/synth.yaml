@@ -6,7 +6,8 @@ n_val: 400
 n_test: 100
 seed: 0
 oracle_rollouts: 256        # oracle rollouts per sequence (0: no oracle)
-oracle_splits: [val]        # splits that get <split>/oracle.h5
+oracle_splits: [val]        # splits that get <split>/oracle.h5 (test only with test_futures)
+test_futures: false         # true: the test split holds whole sequences (scored like val)
 workers: 2                  # processes
 progress: true
 report: true                # print the oracle multimodality report after generating

@@ -1,0 +1,108 @@
+"""Every documented train / evaluate / preprocess command composes, and the core ones run.
+
+The commands are read from the READMEs, the Makefile and the configs' comments (the same
+reader as the report / viz command tests). Each one composes with the real configs exactly as
+written (a typo in a group, key or option fails here). The everyday ones then run at tiny size
+through the real Hydra entry points with ``debug=fast`` appended, as a user's command would.
+"""
+
+from __future__ import annotations
+
+import json
+import shlex
+from pathlib import Path
+
+import pytest
+from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
+from reporting.report_runs import documented_commands, run_entry_point
+
+from home_lab.config import CONFIG_DIR
+from home_lab.evaluate import main as evaluate_main
+from home_lab.preprocess import main as preprocess_main
+from home_lab.train import main as train_main
+
+DOCS = ("README.md", "sweeps/README.md", "Makefile")
+CONFIGS = tuple(
+    str(p.relative_to(Path(CONFIG_DIR).parent)) for p in Path(CONFIG_DIR).rglob("*.yaml")
+)
+ENTRIES = {"home_lab.train": "config", "home_lab.evaluate": "evaluate",
+           "home_lab.preprocess": "preprocess"}  # fmt: skip
+
+
+def _commands() -> list[tuple[str, list[str]]]:
+    out = []
+    for entry in ENTRIES:
+        for args in documented_commands(entry, DOCS + CONFIGS):
+            if any("<" in a or "$(" in a for a in args):  # placeholders: RUN dirs, make variables
+                continue
+            out.append((entry, args))
+    return out
+
+
+COMMANDS = _commands()
+
+
+def test_the_commands_are_found() -> None:
+    entries = {entry for entry, _ in COMMANDS}
+    assert entries == set(ENTRIES) and len(COMMANDS) >= 15
+
+
+@pytest.mark.parametrize(
+    ("entry", "args"), COMMANDS, ids=[f"{e} {shlex.join(a)}" for e, a in COMMANDS]
+)
+def test_documented_command_composes(entry: str, args: list[str]) -> None:
+    # a synopsis's optional part [key=a|b] composes with its first choice
+    args = [a[1:-1].split("|")[0] if a.startswith("[") and a.endswith("]") else a for a in args]
+    multirun = "-m" in args or "--multirun" in args
+    overrides = [a for a in args if a not in ("-m", "--multirun")]
+    if multirun:  # the first job: the sweep's own params, then the command line's; a,b -> a
+        sweep = next((o.split("=")[1] for o in overrides if o.startswith("+sweep=")), None)
+        params = {}
+        if sweep is not None:
+            sweep_cfg = OmegaConf.load(Path(CONFIG_DIR) / "sweep" / f"{sweep}.yaml")
+            params = {str(k): str(v) for k, v in sweep_cfg.hydra.sweeper.params.items()}
+        for o in overrides:
+            key, _, value = o.partition("=")
+            params[key] = value
+        overrides = [
+            f"{k}={v.split(',')[0]}" if "[" not in v else f"{k}={v}" for k, v in params.items()
+        ]
+    if any("submitit" in a for a in overrides):
+        pytest.importorskip("hydra_plugins.hydra_submitit_launcher", reason="the slurm extra")
+    with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
+        compose(ENTRIES[entry], overrides=overrides, return_hydra_config=True)
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory: pytest.TempPathFactory) -> list[str]:
+    """Overrides that shrink a documented command: a tiny world, seconds of training."""
+    root = tmp_path_factory.mktemp("documented")
+    return ["debug=fast", f"data.root={root / 'world'}", "+trainer.enable_progress_bar=false"]
+
+
+def _run(main: object, entry: str, args: list[str], run_dir: Path) -> dict:
+    run_entry_point(main, entry, [*args, f"hydra.run.dir={run_dir}"])  # type: ignore[arg-type]
+    return json.loads((run_dir / "metrics.json").read_text())
+
+
+@pytest.mark.slow
+def test_everyday_commands_run(tiny: list[str], tmp_path: Path) -> None:
+    """README's everyday commands, each through its entry point at tiny size."""
+    home = _run(train_main, "home_lab.train", ["head=heatmap", *tiny], tmp_path / "home")
+    assert home["model"] == "heatmap" and home["best_checkpoint"]
+    reg = _run(train_main, "home_lab.train", ["head=regression", *tiny], tmp_path / "reg")
+    assert reg["model"] == "regression" and "val/MR_6" in reg["val"]
+    cv = _run(train_main, "home_lab.train", ["model=constant_velocity", *tiny], tmp_path / "cv")
+    assert cv["model"] == "constant_velocity" and cv["val"]["val/MR_6"] >= 0.0
+    comp = _run(train_main, "home_lab.train", ["experiment=completion", *tiny], tmp_path / "comp")
+    assert comp["model"] == "completion" and "val/minADE_1" in comp["val"]
+    args = [f"ckpt_path={tmp_path / 'home'}", f"completion_ckpt={tmp_path / 'comp'}", "sampler=all"]
+    ev = _run(evaluate_main, "home_lab.evaluate", [*args, *tiny], tmp_path / "eval")
+    assert (
+        ev["checkpoint"] == home["best_checkpoint"]
+    )  # the run folder -> its checkpoint chosen on val
+    assert {"mr", "nms", "kmeans", "fde_L4"} <= set(ev["samplers"]) and ev["completion"] != "linear"
+    run_entry_point(
+        preprocess_main, "home_lab.preprocess", [*tiny, f"hydra.run.dir={tmp_path / 'pp'}"]
+    )  # type: ignore[arg-type]
