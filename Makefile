@@ -61,7 +61,7 @@ SCALE ?= demo
 DATA  ?= synth
 ROOT  ?=
 reproduce: setup
-	$(PY) sweeps/reproduce.py --scale $(SCALE) --data $(DATA) $(if $(ROOT),--root $(ROOT))
+	$(PY) sweeps/reproduce.py scale=$(SCALE) dataset=$(DATA) $(if $(ROOT),root=$(ROOT))
 
 report: setup
 	$(PY) -m home_lab.report qualitative_scene=$(AV2_SAMPLE)

@@ -24,6 +24,8 @@ device: auto                  # auto (cuda if available) | cpu | cuda
 limit_batches: null           # evaluate only the first N batches
 oracle: auto                  # auto: the synthetic world's <split folder>/oracle.h5 (val, test) | null | a path
 save_predictions: false       # write predictions.npz (every label's endpoints, trajectories, probabilities)
+calibration_from: null        # a val evaluation run dir: apply its calibration_fit powers (metrics.json
+                              # samplers.<label>.calibrated, calibration_after); every run writes its own fit
 evaluation:
   ks: [1, 6]                  # K of the headline metrics
   k_max: 10                   # MR_k / minFDE_k for k = 1..k_max
@@ -32,6 +34,7 @@ evaluation:
   probability_radius_m: 2.0   # trajectory probability = heatmap mass within this of its endpoint
   calibration_label: mr       # sampler whose endpoints the calibration uses
   calibration_bins: 10
+  calibration_binning: quantile   # quantile (equal-count bins) | uniform (equal-width on [0, 1])
   step_s: 0.1                 # time between future steps (fallback completion)
 submission:
   format: null                # null | argoverse1 (h5) | argoverse2 (parquet)

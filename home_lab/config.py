@@ -3,6 +3,9 @@
 * ``${raster_channels:${raster.num_history}}``: the raster's channel count C (5 map channels
   + one per drawn step for the target and for the others), so the network's ``in_channels``
   follows the raster preset instead of being kept in step by hand.
+* ``${cpu_precision:}``: ``bf16-mixed`` where the processor has bf16 matrix or vector units
+  (Intel AMX, AVX-512 BF16: bf16 autocast trains the CPU preset about 1.6x faster there,
+  reports/BENCHMARKS.md), else ``32-true`` (without them bf16 is emulated and slower).
 """
 
 from __future__ import annotations
@@ -24,7 +27,29 @@ def raster_channels(num_history: int) -> int:
     return ChannelLayout(int(num_history)).num_channels
 
 
+BF16_FLAGS: Final = frozenset({"amx_bf16", "avx512_bf16"})
+
+
+def cpu_flags() -> frozenset[str]:
+    """The processor's feature flags (``/proc/cpuinfo``; empty where it does not exist)."""
+    try:
+        text = Path("/proc/cpuinfo").read_text()
+    except OSError:
+        return frozenset()
+    for line in text.splitlines():
+        if line.startswith("flags"):
+            return frozenset(line.split(":", 1)[1].split())
+    return frozenset()
+
+
+def cpu_precision() -> str:
+    """Lightning precision for CPU training: bf16 autocast where the CPU has bf16 units."""
+    return "bf16-mixed" if BF16_FLAGS & cpu_flags() else "32-true"
+
+
 def register_resolvers() -> None:
     """Register the resolvers (idempotent)."""
     if not OmegaConf.has_resolver("raster_channels"):
         OmegaConf.register_new_resolver("raster_channels", raster_channels)
+    if not OmegaConf.has_resolver("cpu_precision"):
+        OmegaConf.register_new_resolver("cpu_precision", cpu_precision)

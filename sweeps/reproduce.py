@@ -1,9 +1,12 @@
 """Run every sweep, evaluation and the report in order: ``python sweeps/reproduce.py``.
 
-    python sweeps/reproduce.py                                   # SCALE=demo on the synthetic world
-    python sweeps/reproduce.py --scale medium                    # hours on 2 CPU cores
-    python sweeps/reproduce.py --scale paper --data argoverse1 --root /data/av1 -- trainer=gpu
-    python sweeps/reproduce.py --only table2_output --seeds 0,1,2 --launcher joblib
+A Hydra app like every entry point (options in ``conf/reproduce.yaml``)::
+
+    python sweeps/reproduce.py                                   # scale=demo, the synthetic world
+    python sweeps/reproduce.py scale=medium                      # hours on 2 CPU cores
+    python sweeps/reproduce.py scale=paper dataset=argoverse1 root=/data/av1 \\
+        'train_overrides=["trainer=gpu"]'
+    python sweeps/reproduce.py only=[table2_output] seeds=[0,1,2] launcher=joblib
 
 Steps (each an ordinary HOME-lab command, run as a subprocess; a failing step is logged and
 the others go on, the report then marks its cells missing and says why):
@@ -13,29 +16,30 @@ the others go on, the report then marks its cells missing and says why):
    ``table2_output`` (three heads) and ``modalities`` (regression with k modes). Table III,
    the trade-off figure and Table I use ONE image-heatmap model, as in the paper (its
    Table III "Ours (MR)" row is Table II's image-heatmap row): the ``heatmap`` job of
-   ``table2_output``; ``--only sampling`` trains it separately;
+   ``table2_output``; ``only=[sampling]`` trains it separately;
 3. ``python -m home_lab.evaluate ckpt_path=<ckpt> split=<split> sampler=all completion_ckpt=...``
    on every trained job (one network pass, every sampler, the oracle on the synthetic world),
    with the protocol of :data:`PROTOCOL`: on the synthetic world the checkpoint chosen on val
    scored on test; on Argoverse the paper's last checkpoint scored on val;
 4. ``python -m home_lab.report runs=<sweep dir> out=<out>``.
 
-Everything goes under ``--work`` (default ``multirun/reproduce/<scale>-<data>``), the log of
+Everything goes under ``work`` (default ``multirun/reproduce/<scale>-<data>``), the log of
 each step in ``<work>/logs/``.
 """
 
 from __future__ import annotations
 
-import argparse
 import json
 import subprocess
 import sys
 import time
-from collections.abc import Sequence
 from pathlib import Path
 
+import hydra
+from omegaconf import DictConfig, OmegaConf
+
 REPO = Path(__file__).resolve().parents[1]
-SWEEPS = ("table2_output", "modalities", "sampling")
+SWEEPS = ("table2_output", "modalities", "sampling", "data_scaling")
 DEFAULT_SWEEPS = ("table2_output", "modalities")
 SCALES = ("demo", "medium", "paper")  # the `preset` group
 LAUNCHERS = {
@@ -50,7 +54,7 @@ def base_overrides(scale: str, data: str, root: str | None) -> list[str]:
     out = [f"preset={scale}"]
     if data != "synth":
         if root is None:
-            raise ValueError(f"--data {data} needs --root (the dataset folder)")
+            raise SystemExit(f"dataset={data} needs root=<the data set's folder>")
         out += [f"data={data}", f"data.root={root}"]
     elif root is not None:
         out.append(f"data.root={root}")
@@ -96,33 +100,28 @@ def trained_jobs(sweep_dir: Path) -> list[Path]:
     return jobs
 
 
-def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    p.add_argument("--scale", choices=SCALES, default="demo")
-    p.add_argument("--data", choices=("synth", "argoverse1", "argoverse2"), default="synth")
-    p.add_argument("--root", default=None, help="dataset folder (required for Argoverse)")
-    p.add_argument("--seeds", default="0", help="comma-separated seeds of every sweep")
-    p.add_argument("--only", default=",".join(DEFAULT_SWEEPS), help=f"sweeps among {SWEEPS}")
-    p.add_argument("--launcher", choices=sorted(LAUNCHERS), default="basic")
-    p.add_argument("--work", type=Path, default=None, help="output folder of every run")
-    p.add_argument("--out", type=Path, default=Path("reports"), help="report folder")
-    p.add_argument("--no-completion", action="store_true", help="use the evaluator's fallback")
-    p.add_argument("--dry-run", action="store_true", help="print the commands only")
-    p.add_argument("extra", nargs="*", help="overrides for every training run (after --)")
-    return p
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    a = _parser().parse_args(argv)
-    sweeps = [s for s in a.only.split(",") if s]
+@hydra.main(version_base="1.3", config_path=str(REPO / "conf"), config_name="reproduce")
+def main(a: DictConfig) -> None:
+    """Run the steps; exits with status 1 if any failed (the others still ran)."""
+    if a.scale not in SCALES:
+        raise SystemExit(f"scale: expected one of {SCALES}, got {a.scale!r}")
+    if a.dataset not in PROTOCOL:
+        raise SystemExit(f"dataset: expected one of {sorted(PROTOCOL)}, got {a.dataset!r}")
+    if a.launcher not in LAUNCHERS:
+        raise SystemExit(f"launcher: expected one of {sorted(LAUNCHERS)}, got {a.launcher!r}")
+    sweeps = [str(s) for s in a.only]
     unknown = sorted(set(sweeps) - set(SWEEPS))
     if unknown:
-        raise SystemExit(f"--only: unknown sweeps {unknown}; choices: {SWEEPS}")
-    work = (a.work or Path("multirun") / "reproduce" / f"{a.scale}-{a.data}").resolve()
-    logs, base = work / "logs", base_overrides(a.scale, a.data, a.root) + list(a.extra)
+        raise SystemExit(f"only: unknown sweeps {unknown}; choices: {SWEEPS}")
+    work = Path(a.work) if a.work else Path("multirun") / "reproduce" / f"{a.scale}-{a.dataset}"
+    work = work.resolve()
+    out = Path(a.out)
+    extra = [str(o) for o in a.train_overrides]
+    seeds = ",".join(str(s) for s in (a.seeds if OmegaConf.is_list(a.seeds) else [a.seeds]))
+    logs, base = work / "logs", base_overrides(a.scale, a.dataset, a.root) + extra
     ok = True
     completion: list[str] = []
-    if not a.no_completion:
+    if a.completion:
         run_dir = work / "completion"
         args = ["home_lab.train", "experiment=completion", f"hydra.run.dir={run_dir}",
                 "callbacks.checkpoint.filename=best", *base]  # fmt: skip
@@ -132,20 +131,21 @@ def main(argv: Sequence[str] | None = None) -> int:
         ok = False if not completion else ok
     for sweep in sweeps:
         sweep_dir = work / sweep
-        ok &= step(sweep, ["home_lab.train", "-m", f"+sweep={sweep}", f"seed={a.seeds}",
+        ok &= step(sweep, ["home_lab.train", "-m", f"+sweep={sweep}", f"seed={seeds}",
                            f"hydra.sweep.dir={sweep_dir}", *LAUNCHERS[a.launcher], *base],
                    logs, a.dry_run)  # fmt: skip
-        split, which = PROTOCOL[a.data]
+        split, which = PROTOCOL[a.dataset]
         for job in [] if a.dry_run else trained_jobs(sweep_dir):
             ok &= step(f"evaluate-{sweep}-{job.name}", ["home_lab.evaluate",
                        f"ckpt_path={checkpoint_of(job, which)}", f"split={split}", "sampler=all",
                        f"hydra.run.dir={work / 'evaluate' / f'{sweep}-{job.name}'}",
                        *completion], logs, a.dry_run)  # fmt: skip
     runs = work.relative_to(REPO) if work.is_relative_to(REPO) else work  # as the report says
-    ok &= step("report", ["home_lab.report", f"runs={runs}", f"out={a.out}"], logs, a.dry_run)
-    print(f"report: {a.out / 'README.md'}" + ("" if ok else " (some steps failed: see above)"))
-    return 0 if ok else 1
+    ok &= step("report", ["home_lab.report", f"runs={runs}", f"out={out}"], logs, a.dry_run)
+    print(f"report: {out / 'README.md'}" + ("" if ok else " (some steps failed: see above)"))
+    if not ok:
+        raise SystemExit(1)
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    main()

@@ -160,3 +160,17 @@ def test_unknown_option_lists_the_choices(compose_config: Compose) -> None:
         compose_config(["head=nonexistent"])
     for choice in options("head"):
         assert choice in str(info.value)
+
+
+@pytest.mark.parametrize(
+    ("flags", "precision"),
+    [({"avx2", "amx_bf16"}, "bf16-mixed"), ({"avx512_bf16"}, "bf16-mixed"), ({"avx2"}, "32-true")],
+    ids=["amx", "avx512-bf16", "no-bf16-units"],
+)
+def test_cpu_trainer_uses_bf16_only_where_the_cpu_has_it(
+    flags: set[str], precision: str, compose_config: Compose, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import home_lab.config
+
+    monkeypatch.setattr(home_lab.config, "cpu_flags", lambda: frozenset(flags))
+    assert compose_config(["trainer=cpu"]).trainer.precision == precision

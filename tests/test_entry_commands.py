@@ -8,7 +8,9 @@ through the real Hydra entry points with ``debug=fast`` appended, as a user's co
 
 from __future__ import annotations
 
+import importlib.util
 import json
+import re
 import shlex
 from pathlib import Path
 
@@ -106,3 +108,60 @@ def test_everyday_commands_run(tiny: list[str], tmp_path: Path) -> None:
     run_entry_point(
         preprocess_main, "home_lab.preprocess", [*tiny, f"hydra.run.dir={tmp_path / 'pp'}"]
     )  # type: ignore[arg-type]
+
+
+def _reproduce_commands() -> list[list[str]]:
+    """The arguments of every documented ``python sweeps/reproduce.py ...`` line."""
+    found: list[list[str]] = []
+    for name in ("README.md", "sweeps/README.md", "conf/reproduce.yaml", "sweeps/reproduce.py"):
+        text = (Path(CONFIG_DIR).parent / name).read_text().replace("\\\\\n", " ")
+        text = re.sub(r"\\\n\s*", " ", text)
+        for line in text.splitlines():
+            m = re.match(r"^\s*(?:#\s*)?python sweeps/reproduce\.py(?=\s|$)(.*)$", line)
+            if m:
+                args = shlex.split(m.group(1), comments=True)
+                if args not in found:
+                    found.append(args)
+    return found
+
+
+REPRODUCE = _reproduce_commands()
+
+
+def _reproduce_main() -> object:
+    spec = importlib.util.spec_from_file_location(
+        "reproduce", Path(CONFIG_DIR).parent / "sweeps" / "reproduce.py"
+    )
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.main
+
+
+@pytest.mark.parametrize("args", REPRODUCE, ids=[shlex.join(a) or "(defaults)" for a in REPRODUCE])
+def test_documented_reproduce_command_plans(
+    args: list[str], capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Each documented reproduce command parses and plans its steps (dry run)."""
+    assert len(REPRODUCE) >= 4
+    run_entry_point(_reproduce_main(), "reproduce.py", [*args, "dry_run=true"])  # type: ignore[arg-type]
+    out = capsys.readouterr().out
+    assert "python -m home_lab.report" in out and "home_lab.train -m +sweep=" in out
+
+
+@pytest.mark.slow
+def test_reproduce_runs_end_to_end(tmp_path: Path) -> None:
+    """A whole reproduction at tiny size: completion, a sweep, its evaluations, the report."""
+    world = tmp_path / "world"
+    args = [
+        f"work={tmp_path / 'work'}", f"out={tmp_path / 'reports'}", "only=[table2_output]",
+        f'train_overrides=["debug=fast","data.root={world}"]',
+    ]  # fmt: skip
+    run_entry_point(_reproduce_main(), "reproduce.py", args)  # type: ignore[arg-type]
+    evals = sorted((tmp_path / "work" / "evaluate").glob("*/metrics.json"))
+    assert len(evals) == 3
+    for path in evals:
+        m = json.loads(path.read_text())
+        assert m["split"] == "test" and m["num_labelled"] > 0  # the synthetic world's protocol
+    text = (tmp_path / "reports" / "README.md").read_text()
+    assert "Scored on: the test split (the checkpoint chosen on val)" in text

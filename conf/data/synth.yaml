@@ -35,4 +35,5 @@ augmentation:
   max_rotation_rad: 0.7853981633974483   # pi / 4
 preprocess_workers: 2
 shard_size: 1000
+max_train_samples: null     # N: train on the first N samples of the training cache (data_scaling sweep)
 on_error: raise             # the generated world has no bad sequences: any error is a bug

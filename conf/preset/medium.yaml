@@ -1,13 +1,13 @@
 # @package _global_
 # Medium scale: a synthetic world large enough for the paper's claims to be decided beyond
-# noise (20,000 training sequences; 2,000 val and 2,000 test sequences with the oracle), the
+# noise (32,000 training sequences; 2,000 val and 2,000 test sequences with the oracle), the
 # CPU-sized network trained until its validation curve flattens. Hours on 2 CPU cores:
 #   make reproduce SCALE=medium
 defaults:
   - override /raster: cpu
 preset:
   name: medium
-  world: {n_train: 20000, n_val: 2000, n_test: 2000, seed: 0, oracle_rollouts: 256}
+  world: {n_train: 32000, n_val: 2000, n_test: 2000, seed: 0, oracle_rollouts: 256}
   width_mult: 0.25
   range_layers: 1
   batch_size: 32

@@ -2,7 +2,7 @@
 _target_: lightning.Trainer
 accelerator: cpu
 devices: 1
-precision: 32-true
+precision: ${cpu_precision:}   # bf16-mixed where the CPU has bf16 units (AMX, AVX-512 BF16), else 32-true
 max_epochs: ${preset.max_epochs}
 log_every_n_steps: 10
 num_sanity_val_steps: 0

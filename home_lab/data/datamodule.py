@@ -47,6 +47,9 @@ class HomeDataModule(L.LightningDataModule):
         seed: seeds the training order and augmentation; None: Lightning's global seed
             (``PL_GLOBAL_SEED``, set by ``L.seed_everything``; 0 without one), like the
             ``DistributedSampler`` Lightning makes. Under DDP every rank must get the same one.
+        max_train_samples: train on the first N samples of the training cache only (the
+            data-scaling sweep); the epoch sampler permutes those N every epoch, so the subset
+            does not depend on the seed, the epoch or the workers. None: every sample.
     """
 
     def __init__(
@@ -70,6 +73,7 @@ class HomeDataModule(L.LightningDataModule):
         root: str | Path | None = None,
         num_history: int = 20,
         seed: int | None = None,
+        max_train_samples: int | None = None,
     ) -> None:
         super().__init__()
         self.name = name
@@ -89,6 +93,9 @@ class HomeDataModule(L.LightningDataModule):
         self.on_error: OnError = on_error
         self.splits = {"train": train_split, "val": val_split, "test": test_split}
         self.seed = seed
+        if max_train_samples is not None and max_train_samples < 1:
+            raise ValueError(f"max_train_samples: expected >= 1 or None, got {max_train_samples}")
+        self.max_train_samples = max_train_samples
 
     def split_dir(self, split: str) -> Path:
         return cache_dir_for(self.cache_root, self.splits[split], self.source, self.sample_options)
@@ -126,14 +133,29 @@ class HomeDataModule(L.LightningDataModule):
             seed=self.resolved_seed() if augment else 0,
         )
 
+    def num_train_samples(self, split_size: int) -> int:
+        """How many samples of a training split of ``split_size`` an epoch draws: the first
+        ``max_train_samples`` (an error if the split is smaller), else all of them."""
+        n = self.max_train_samples
+        if n is None:
+            return split_size
+        if n > split_size:
+            raise ValueError(
+                f"max_train_samples: {n} is more than the {split_size} samples of the training "
+                f"split {self.splits['train']!r} ({self.split_dir('train')})"
+            )
+        return n
+
     def _loader(self, split: str, train: bool) -> DataLoader:
         """Train: a fresh order and augmentation each epoch (:class:`EpochSampler`, whose
-        ``set_epoch`` Lightning calls); val / test: in order, never augmented."""
+        ``set_epoch`` Lightning calls) over the first :meth:`num_train_samples` indices;
+        val / test: in order, never augmented."""
         ds = self.dataset(split, augment=train)
+        n = self.num_train_samples(len(ds)) if train else len(ds)
         return DataLoader(
             ds,
             batch_size=self.batch_size,
-            sampler=EpochSampler(len(ds), self.resolved_seed()) if train else None,
+            sampler=EpochSampler(n, self.resolved_seed()) if train else None,
             drop_last=train,
             num_workers=self.num_workers,
             collate_fn=collate,

@@ -13,6 +13,7 @@ from torch.utils.data import DataLoader
 
 from home_lab.data.dataset import collate
 from home_lab.evaluation.calibration import reliability_figure
+from home_lab.evaluation.calibration_map import load_calibration_fit
 from home_lab.evaluation.completion import Completion
 from home_lab.evaluation.oracle import OracleForecaster
 from home_lab.evaluation.runner import EvalResult, Evaluator
@@ -124,6 +125,8 @@ def evaluate(cfg: DictConfig, overrides: list[str]) -> dict[str, Any]:
     fmt = cfg.submission.format
     if fmt is not None and fmt not in FORMATS:
         raise ValueError(f"submission.format: expected null or one of {FORMATS}, got {fmt!r}")
+    source = cfg.get("calibration_from")
+    fitted = None if source is None else load_calibration_fit(source)  # fail before the pass
     OmegaConf.set_struct(cfg, False)
     cfg.ckpt_path = str(resolve_checkpoint(cfg.ckpt_path))
     if cfg.completion_ckpt is not None:
@@ -158,12 +161,16 @@ def evaluate(cfg: DictConfig, overrides: list[str]) -> dict[str, Any]:
         calibration_label=ev_cfg.calibration_label, calibration_bins=ev_cfg.calibration_bins,
         oracle=_oracle(cfg, module.forecaster.heatmap_grid, datamodule.source), keep=keep,
         exact_curve=bool(ev_cfg.get("exact_curve", False)),
+        calibration_binning=str(ev_cfg.get("calibration_binning", "quantile")),
+        calibration_fit=fitted, calibration_source=str(source),
     )  # fmt: skip
     result = evaluator.run(_batches(loader, cfg.limit_batches, device))
     out = metrics_json(cfg, overrides, module, train_run, completion, result)
     write_json(run_dir / "metrics.json", out)
     if result.calibration is not None:
-        reliability_figure(result.calibration, str(run_dir / "calibration.png"))
+        reliability_figure(
+            result.calibration, run_dir / "calibration.png", after=result.calibration_after
+        )
     if cfg.save_predictions:
         save_predictions(run_dir / "predictions.npz", result)
     if fmt is not None:
@@ -199,4 +206,8 @@ def metrics_json(
         "oracle": result.oracle,
         "calibration": result.calibration,
         "nll": result.nll,
+        "heatmap_mass": result.heatmap_mass,
+        "calibration_fit": result.calibration_fit,
+        "calibration_from": cfg.get("calibration_from"),
+        "calibration_after": result.calibration_after,
     }

@@ -6,7 +6,10 @@ at K and K_max), then, per label: completes the K endpoints into
 trajectories, weights each by the heatmap mass within ``probability_radius_m`` of its
 endpoint, scores the headline metrics (K = 1, 6) and the MR_k / minFDE_k curve
 (k = 1..K_max); for the calibration it records the expected miss of the ``calibration_label``
-sampler's K endpoints against the observed miss, and the NLL of the true endpoint. A
+sampler's K endpoints against the observed miss, and the NLL of the true endpoint; it fits
+the power calibration of every label's K probabilities (and of the expected miss) and, given
+the fit of a val evaluation, scores the calibrated probabilities
+(:mod:`home_lab.evaluation.calibration_map`). A
 regression head has one label, ``regression`` (its modes ranked by probability), the
 constant-velocity baseline one label, ``constant_velocity``. With an oracle (synthetic
 world) the same samplers run on the oracle's heatmaps of the same samples.
@@ -14,16 +17,19 @@ world) the same samplers run on the oracle's heatmaps of the same samples.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import torch
 
 from home_lab.evaluation.calibration import endpoint_nll, reliability
+from home_lab.evaluation.calibration_map import PowerCalibration, apply_miss_power, fit_miss_power
 from home_lab.evaluation.completion import Completion
+from home_lab.evaluation.heatmap_mass import heatmap_mass
 from home_lab.evaluation.oracle import OracleForecaster
-from home_lab.evaluation.scoring import Scores, curve_values, headline_values
+from home_lab.evaluation.scoring import Scores, curve_values, headline_values, standard_error
 from home_lab.lit_module import HomeLitModule
 from home_lab.models.forecasts import Forecasts
 from home_lab.samplers import Sampler, endpoint_probabilities
@@ -55,6 +61,9 @@ class EvalResult:
     num_samples: int
     num_labelled: int
     predictions: dict[str, dict[str, list[np.ndarray]]] = field(default_factory=dict)
+    calibration_fit: dict[str, dict[str, Any]] | None = None
+    calibration_after: dict[str, object] | None = None
+    heatmap_mass: dict[str, Any] | None = None
 
 
 class Evaluator:
@@ -68,7 +77,11 @@ class Evaluator:
         k_max: largest k of the MR_k curve.
         probability_radius_m: disk radius of the trajectory probabilities (paper: 2 m).
         calibration_label: sampler label whose endpoints the calibration uses.
-        calibration_bins: equal-width bins of the reliability table.
+        calibration_bins: number of bins of the reliability table.
+        calibration_binning: ``quantile`` (equal-count) or ``uniform`` (equal-width) bins.
+        calibration_fit: the ``calibration_fit`` of a val evaluation to apply (its powers),
+            or None; every label with K >= 2 must be in it.
+        calibration_source: where ``calibration_fit`` came from (named in errors).
         oracle: the oracle forecaster (synthetic world), or None.
         keep: labels whose predictions are kept (for submissions / inspection); "*" = all.
         exact_curve: see :meth:`~home_lab.samplers.Sampler.sample_sets`.
@@ -87,6 +100,9 @@ class Evaluator:
         oracle: OracleForecaster | None = None,
         keep: Sequence[str] = (),
         exact_curve: bool = False,
+        calibration_binning: str = "quantile",
+        calibration_fit: Mapping[str, Mapping[str, Any]] | None = None,
+        calibration_source: str = "",
     ) -> None:
         if module.has_heatmap and sampler is None:
             raise ValueError("Evaluator: a heatmap model needs a sampler")
@@ -101,8 +117,11 @@ class Evaluator:
         self.expected: list[np.ndarray] = []
         self.observed: list[np.ndarray] = []
         self.nll: list[np.ndarray] = []
+        self.masses: dict[str, list[np.ndarray]] = {}
         self.kept: dict[str, dict[str, list[np.ndarray]]] = {}
         self.used_calibration_label = calibration_label
+        self.binning, self.fitted = calibration_binning, calibration_fit
+        self.power_cal = PowerCalibration(self.k, calibration_fit, calibration_source)
 
     # --- forecasts ------------------------------------------------------------------------
 
@@ -200,6 +219,9 @@ class Evaluator:
         fc, heat = self.model_forecasts(batch)
         self._score(self.scores, fc, ok, fut)
         self._keep(batch, fc, ok)
+        if ok.any():
+            for name, f in fc.items():
+                self.power_cal.add(name, f.traj[ok], f.prob[ok], fut[ok])
         label = self.calibration_label if self.calibration_label in fc else next(iter(fc))
         cal = fc[label]
         if heat is not None and cal.expected_miss is not None and ok.any():
@@ -210,6 +232,9 @@ class Evaluator:
             grid = self.module.forecaster.heatmap_grid
             assert grid is not None
             self.nll.append(endpoint_nll(heat[ok], fut[ok][:, -1], grid.resolution_m).cpu().numpy())
+            masses = heatmap_mass(heat[ok], grid, fut[ok][:, -1], cal.ends[ok])
+            for name, v in masses.items():
+                self.masses.setdefault(name, []).append(v.cpu().numpy())
         if self.oracle is not None:  # the oracle works on the host
             known, ofc = self.oracle_forecasts(batch)
             self._score(self.oracle_scores, ofc, ok.cpu()[known], fut.cpu()[known])
@@ -221,19 +246,52 @@ class Evaluator:
             self.step(batch)
             n += len(batch)
             n_ok += int(batch.labelled.sum().item())
-        cal = None
-        if self.expected:
-            cal = reliability(
-                np.concatenate(self.expected), np.concatenate(self.observed), self.bins
-            )
-            cal["sampler"] = self.used_calibration_label
+        cal, fit, after = self._calibration()
+        samplers = self.scores.summary()
+        for label, entry in self.power_cal.calibrated().items():
+            samplers[label]["calibrated"] = entry
         oracle = self.oracle_scores.summary() if self.oracle is not None else None
         return EvalResult(
-            samplers=self.scores.summary(),
+            samplers=samplers,
             oracle=oracle or None,
             calibration=cal,
             nll=float(np.concatenate(self.nll).mean()) if self.nll else None,
             num_samples=n,
             num_labelled=n_ok,
             predictions=self.kept,
+            calibration_fit=fit,
+            calibration_after=after,
+            heatmap_mass=self._mass_summary(),
         )
+
+    def _mass_summary(self) -> dict[str, Any] | None:
+        """{statistic: {"mean", "se", "median"}} of the heatmap's mass (see heatmap_mass), and
+        the ``sampler`` whose endpoints are the modes."""
+        if not self.masses:
+            return None
+        out: dict[str, Any] = {}
+        for name, parts in self.masses.items():
+            v = np.concatenate(parts)
+            out[name] = {"mean": float(v.mean()), "se": standard_error(v),
+                         "median": float(np.median(v))}  # fmt: skip
+        out["sampler"] = self.used_calibration_label
+        return out
+
+    def _calibration(self) -> tuple[Any, Any, Any]:
+        """The reliability table, the fitted powers and the table after the fitted map."""
+        fit = self.power_cal.fit() or None
+        if not self.expected:
+            return None, fit, None
+        label = self.used_calibration_label
+        e, o = np.concatenate(self.expected), np.concatenate(self.observed)
+        cal = reliability(e, o, self.bins, self.binning)
+        cal["sampler"] = label
+        if fit is not None and label in fit:
+            miss = fit_miss_power(e, o)
+            fit[label].update({f"miss_{k}": v for k, v in miss.items()})
+        b = (self.fitted or {}).get(label, {}).get("miss_power")
+        if b is None:
+            return cal, fit, None
+        after = reliability(apply_miss_power(e, float(b)), o, self.bins, self.binning)
+        after.update(sampler=label, miss_power=float(b))
+        return cal, fit, after

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from home_lab.io import write_text
+from home_lab.reporting import curves
 from home_lab.reporting import figures as figs
 from home_lab.reporting.cells import pick_runs
 from home_lab.reporting.collect import RunRecord, collect_runs
@@ -76,7 +77,9 @@ def build_report(
         figs.tradeoff_figure(records, out),
         figs.modalities_figure(records, out),
         figs.calibration_figure(records, out),
-        figs.training_figure(records, out),
+        curves.training_figure(records, out),
+        curves.learning_figure(records, out),
+        curves.data_scaling_figure(records, out),
     ]
     if with_qualitative:
         figures.append(qualitative(records, out, scenes, qualitative_scene))

@@ -4,10 +4,11 @@
   the paper's leaderboard points (Argoverse 1 test set);
 * modalities: MR_1, MR_3, MR_6 and MR_k against the trained k of regression models (solid),
   and one heatmap model sampled at the same k (dashed);
-* calibration: expected miss probability (from the heatmap) against the observed miss rate;
-* training curves: train loss and validation MR_6 / minFDE_6 from ``logs/metrics.csv``.
+* calibration: expected miss probability (from the heatmap) against the observed miss rate.
 
-Each function returns a :class:`Figure` with the PNG path, or None and why it is missing.
+The curves over training (loss, learning curves, data scaling) are in
+:mod:`home_lab.reporting.curves`. Each function returns a :class:`Figure` with the PNG path,
+or None and why it is missing.
 """
 
 from __future__ import annotations
@@ -21,7 +22,6 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
 
 from home_lab.io import atomic_path  # noqa: E402
 from home_lab.reporting import paper_values as pv  # noqa: E402
@@ -111,10 +111,10 @@ def tradeoff_figure(records: Sequence[RunRecord], out: Path) -> Figure:
         xlabel="minFDE$_6$ (m)", ylabel="MR$_6$ (%)", title="paper: Argoverse 1 test leaderboard"
     )
     note = f"partial: {why}" if why else None
-    return Figure("tradeoff", save_figure(fig, out / "fig_tradeoff.png"), note, _labels(runs))
+    return Figure("tradeoff", save_figure(fig, out / "fig_tradeoff.png"), note, run_labels(runs))
 
 
-def _labels(runs: Sequence[RunRecord]) -> tuple[str, ...]:
+def run_labels(runs: Sequence[RunRecord]) -> tuple[str, ...]:
     return tuple(r.label() for r in runs)
 
 
@@ -154,70 +154,39 @@ def modalities_figure(records: Sequence[RunRecord], out: Path) -> Figure:
     ax.legend(fontsize=7, ncol=2)
     note = "partial: " + "; ".join(sorted(set(notes))) if notes else None
     path = save_figure(fig, out / "fig_modalities.png")
-    return Figure("modalities", path, note, _labels(reg) + _labels(heat))
+    return Figure("modalities", path, note, run_labels(reg) + run_labels(heat))
 
 
 def calibration_figure(records: Sequence[RunRecord], out: Path) -> Figure:
-    """Reliability diagram of the heatmap's expected miss probability (first evaluation)."""
+    """Reliability diagram of the heatmap's expected miss probability; an evaluation with a
+    fitted calibration applied (``calibration_after``) is preferred and drawn before / after."""
     heat = pick_runs(records, "heatmap", HEATMAP_SWEEPS)
     evs = [e for r in heat for e in ([r] if r.kind == "evaluation" else r.evaluations)]
     evs = [e for e in evs if e.ok and e.metrics.get("calibration")]
     if not evs:
         return Figure("calibration", None, "no heatmap evaluation with calibration")
-    ev = evs[0]
+    ev = next((e for e in evs if e.metrics.get("calibration_after")), evs[0])
     cal = ev.metrics["calibration"]
-    expected = np.asarray(cal["expected_miss"], float)
-    observed = np.asarray(cal["observed_miss"], float)
-    count = np.asarray(cal.get("count", np.ones_like(expected)), float)
-    keep = count > 0
     fig, ax = plt.subplots(figsize=(4.5, 4.5))
     ax.plot([0, 1], [0, 1], ":", color="grey", label="perfect calibration")
-    ax.plot(expected[keep], observed[keep], "o-", label="HOME-lab")
-    for x, y, n in zip(expected[keep], observed[keep], count[keep], strict=True):
-        ax.annotate(f"{int(n)}", (x, y), fontsize=6, textcoords="offset points", xytext=(3, -8))
+    curves = [("HOME-lab", cal), ("calibrated", ev.metrics.get("calibration_after"))]
+    for name, table in curves:
+        if not table:
+            continue
+        expected = np.asarray(table["expected_miss"], float)
+        observed = np.asarray(table["observed_miss"], float)
+        count = np.asarray(table.get("count", np.ones_like(expected)), float)
+        keep = count > 0
+        ece = table.get("ece")
+        label = f"{name}, ECE {ece:.3f}" if isinstance(ece, int | float) else name
+        ax.plot(expected[keep], observed[keep], "o-", label=label)
+        for x, y, n in zip(expected[keep], observed[keep], count[keep], strict=True):
+            ax.annotate(f"{int(n)}", (x, y), fontsize=6, textcoords="offset points", xytext=(3, -8))
     nll = ev.metrics.get("nll")
     title = f"calibration of the miss probability ({cal.get('sampler', 'mr')} sampler)"
     if isinstance(nll, int | float):
         title += f"\nendpoint NLL = {nll:.3f} nats"
-    if isinstance(cal.get("ece"), int | float):
-        title += f", ECE = {cal['ece']:.3f}"
     ax.set(xlabel="expected miss probability (heatmap)", ylabel="observed miss rate",
            xlim=(0, 1), ylim=(0, 1), title=title)  # fmt: skip
     ax.legend(fontsize=8)
     return Figure("calibration", save_figure(fig, out / "fig_calibration.png"), None, (ev.label(),))
-
-
-def read_log(run: RunRecord) -> pd.DataFrame | None:
-    """The run's ``logs/metrics.csv`` (None if absent or empty)."""
-    path = run.path / "logs" / "metrics.csv"
-    if not path.is_file():
-        return None
-    frame = pd.read_csv(path)
-    return None if frame.empty else frame
-
-
-def training_figure(records: Sequence[RunRecord], out: Path) -> Figure:
-    """Train loss per step and validation MR_6 per epoch of every training run with a log."""
-    runs = [r for r in records if r.kind == "train" and r.model != "completion"]
-    logs: list[tuple[RunRecord, pd.DataFrame]] = []
-    for r in runs:
-        frame = read_log(r)
-        if frame is not None:
-            logs.append((r, frame))
-    if not logs:
-        return Figure("training", None, "no training run with logs/metrics.csv")
-    fig, (ax, bx) = plt.subplots(1, 2, figsize=(10, 4))
-    for run, frame in logs:
-        name = f"{run.sweep or '-'}/{run.model}" + (f" k={run.num_modes}" if run.num_modes else "")
-        if "train/loss" in frame:
-            t = frame.dropna(subset=["train/loss"])
-            ax.plot(t["step"], t["train/loss"], label=name, lw=1)
-        if "val/MR_6" in frame:
-            v = frame.dropna(subset=["val/MR_6"]).drop_duplicates("epoch")
-            bx.plot(v["epoch"], 100 * v["val/MR_6"], "o-", label=name)
-    ax.set(xlabel="step", ylabel="training loss", yscale="log", title="training loss")
-    bx.set(xlabel="epoch", ylabel="val MR$_6$ (%)", title="validation MR$_6$")
-    for a in (ax, bx):
-        if a.get_legend_handles_labels()[0]:
-            a.legend(fontsize=6)
-    return Figure("training", save_figure(fig, out / "fig_training.png"), None, _labels(runs))

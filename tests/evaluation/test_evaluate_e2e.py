@@ -120,6 +120,10 @@ def test_evaluate_all_samplers(trained: tuple[Path, Path]) -> None:
     assert set(m["samplers"]) == LABELS and set(m["oracle"]) == LABELS
     for entry in [*m["samplers"].values(), *m["oracle"].values()]:
         check_sampler_entry(entry)
+    mass = m["heatmap_mass"]  # the heatmap as a distribution (home_lab.evaluation.heatmap_mass)
+    assert mass["sampler"] == "mr"
+    for name in ("mass_near_truth", "mass_near_modes", "background_mass"):
+        assert 0.0 <= mass[name]["mean"] <= 1.0 and mass[name]["se"] >= 0.0
     fde0 = dict(m["samplers"]["fde_L0"])
     assert set(fde0.pop("se_vs_mr").values()) == {0.0}  # L = 0 is the MR sampler, scene by scene
     assert fde0 == m["samplers"]["mr"]

@@ -163,6 +163,7 @@ def test_readme_figures_and_expectations(runs: dict[str, Any]) -> None:
         assert f"]({name})" in text
     assert "fig_training" not in text or (reports / "fig_training.png").exists()
     assert FAIL_MSG in text  # the failed job, with its reason
+    assert "Scored on: the val split (the checkpoint chosen on val)." in text  # best.ckpt
     s = runs["eval"]["samplers"]
     fde = [s[f"fde_L{i}"]["minFDE_6"] for i in range(8)]
     lower = sum(b < a for a, b in zip(fde[:-1], fde[1:], strict=True))
@@ -235,7 +236,7 @@ def test_bad_inputs_name_the_file_and_field(tmp_path: Path) -> None:
 def test_claims_are_decided_beyond_two_standard_errors(
     margins: list[float], ses: list[float | None], verdict: str
 ) -> None:
-    from home_lab.reporting.readme import Comparison, decide
+    from home_lab.reporting.claims import Comparison, decide
 
     pairs = enumerate(zip(margins, ses, strict=True))
     text = decide([Comparison(f"c{i}", m, s) for i, (m, s) in pairs], 200)

@@ -1,0 +1,28 @@
+# Every table and figure of the paper in one command (sweeps/reproduce.py):
+#   python sweeps/reproduce.py                                      # demo scale, synthetic world
+#   python sweeps/reproduce.py scale=medium                         # hours on 2 CPU cores
+#   python sweeps/reproduce.py scale=paper dataset=argoverse1 root=/data/av1 'train_overrides=["trainer=gpu"]'
+#   python sweeps/reproduce.py only=[table2_output] seeds=[0,1,2] launcher=joblib
+#   python sweeps/reproduce.py dry_run=true                         # print the commands
+scale: demo                 # the preset: demo | medium | paper
+dataset: synth              # synth | argoverse1 | argoverse2 (the data group)
+root: null                  # the data set's folder (required for Argoverse)
+seeds: [0]                  # the seeds of every sweep
+only: [table2_output, modalities]   # sweeps among table2_output, modalities, sampling, data_scaling
+launcher: basic             # basic | joblib | submitit (needs the slurm extra)
+work: null                  # output folder of every run (null: multirun/reproduce/<scale>-<dataset>)
+out: reports                # report folder
+completion: true            # train the completion model (false: the evaluator's fallback)
+dry_run: false              # print the commands only
+train_overrides: []         # overrides for every training run, e.g. '["trainer.max_epochs=1"]'
+
+hydra:
+  run:
+    dir: .
+  output_subdir: null
+  job:
+    chdir: false
+defaults:
+  - _self_
+  - override hydra/job_logging: none
+  - override hydra/hydra_logging: none

@@ -1,0 +1,282 @@
+"""Figures over training, from run records (metrics.json, config.yaml and CSV logs only).
+
+* training curves: train loss and validation MR_6 / minFDE_6 from ``logs/metrics.csv``;
+* learning curves: val MR_1, MR_6, minFDE_6 per epoch, heatmap and regression, beside the
+  oracle and constant velocity;
+* data scaling: final val MR_1, MR_6, minFDE_6 against the number of training samples.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+from matplotlib.ticker import MaxNLocator, NullLocator  # noqa: E402
+from omegaconf import OmegaConf  # noqa: E402
+
+from home_lab.reporting.collect import RunRecord  # noqa: E402
+from home_lab.reporting.figures import Figure, run_labels, save_figure  # noqa: E402
+
+
+def read_log(run: RunRecord) -> pd.DataFrame | None:
+    """The run's ``logs/metrics.csv`` (None if absent or empty)."""
+    path = run.path / "logs" / "metrics.csv"
+    if not path.is_file():
+        return None
+    frame = pd.read_csv(path)
+    return None if frame.empty else frame
+
+
+def training_figure(records: Sequence[RunRecord], out: Path) -> Figure:
+    """Train loss per step and validation MR_6 per epoch of every training run with a log."""
+    runs = [r for r in records if r.kind == "train" and r.model != "completion"]
+    logs: list[tuple[RunRecord, pd.DataFrame]] = []
+    for r in runs:
+        frame = read_log(r)
+        if frame is not None:
+            logs.append((r, frame))
+    if not logs:
+        return Figure("training", None, "no training run with logs/metrics.csv")
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(10, 4))
+    for run, frame in logs:
+        name = f"{run.sweep or '-'}/{run.model}" + (f" k={run.num_modes}" if run.num_modes else "")
+        if "train/loss" in frame:
+            t = frame.dropna(subset=["train/loss"])
+            ax.plot(t["step"], t["train/loss"], label=name, lw=1)
+        if "val/MR_6" in frame:
+            v = frame.dropna(subset=["val/MR_6"]).drop_duplicates("epoch")
+            bx.plot(v["epoch"], 100 * v["val/MR_6"], "o-", label=name)
+    ax.set(xlabel="step", ylabel="training loss", yscale="log", title="training loss")
+    bx.set(xlabel="epoch", ylabel="val MR$_6$ (%)", title="validation MR$_6$")
+    for a in (ax, bx):
+        if a.get_legend_handles_labels()[0]:
+            a.legend(fontsize=6)
+    return Figure("training", save_figure(fig, out / "fig_training.png"), None, run_labels(runs))
+
+
+# Learning curves and data scaling (issue 11): val MR_1 / MR_6 / minFDE_6 of the heatmap and
+# the regression (K = 6) training runs, beside the oracle and constant velocity.
+
+CURVE_METRICS: tuple[str, ...] = ("MR_1", "MR_6", "minFDE_6")
+CURVE_MODELS: tuple[str, ...] = ("heatmap", "regression")
+SCALING_SWEEP = "data_scaling"
+
+
+@dataclass
+class Curve:
+    """One line of a curve figure: the mean over the runs (seeds) of a group, and their range.
+
+    Attributes:
+        label: the legend entry.
+        x: (P,) epochs (learning curves) or training-sample counts (data scaling).
+        mean / low / high: metric -> (P,) mean, min and max over the runs (metrics.json units:
+            miss rates as fractions, distances in metres; NaN where no run has the point).
+        runs: the runs behind it.
+    """
+
+    label: str
+    x: np.ndarray
+    mean: dict[str, np.ndarray]
+    low: dict[str, np.ndarray]
+    high: dict[str, np.ndarray]
+    runs: tuple[str, ...]
+
+
+def _curve(label: str, points: pd.DataFrame, runs: Sequence[RunRecord]) -> Curve:
+    """``points`` (columns ``x`` and the metrics): one row per run and x."""
+    stats = points.groupby("x").agg(["mean", "min", "max"]).sort_index()
+    cols = [m for m in CURVE_METRICS if m in points]
+    return Curve(
+        label,
+        stats.index.to_numpy(),
+        {m: stats[(m, "mean")].to_numpy(float) for m in cols},
+        {m: stats[(m, "min")].to_numpy(float) for m in cols},
+        {m: stats[(m, "max")].to_numpy(float) for m in cols},
+        run_labels(runs),
+    )
+
+
+def curve_runs(records: Sequence[RunRecord], model: str) -> list[RunRecord]:
+    """The training runs of ``model`` a curve figure draws (regression: K = 6 only)."""
+    return [
+        r for r in records if r.kind == "train" and r.model == model and r.num_modes in (None, 6)
+    ]
+
+
+def train_samples(run: RunRecord) -> int | None:
+    """The number of training samples of a run, from its config: ``data.max_train_samples``,
+    else the synthetic world's ``data.source.n_train`` (None when neither is known)."""
+    for name in ("config.yaml", ".hydra/config.yaml"):
+        path = run.path / name
+        if not path.is_file():
+            continue
+        cfg = OmegaConf.load(path)
+        for key in ("data.max_train_samples", "data.source.n_train"):
+            value = OmegaConf.select(cfg, key, default=None, throw_on_resolution_failure=False)
+            if isinstance(value, int):
+                return value
+        return None
+    return None
+
+
+def reference_lines(records: Sequence[RunRecord]) -> tuple[dict[str, dict[str, float]], list[str]]:
+    """The horizontal lines: ``oracle`` (``oracle["mr"]`` of the first evaluation on the
+    synthetic world that has it, val split preferred) and ``constant velocity`` (the mean val
+    metrics of the ``constant_velocity`` training runs); the notes say which are missing."""
+    refs: dict[str, dict[str, float]] = {}
+    notes: list[str] = []
+    evs = [r for r in records if r.kind == "evaluation" and r.ok and r.data == "synth"]
+    evs = [e for e in evs if isinstance((e.metrics.get("oracle") or {}).get("mr"), dict)]
+    evs.sort(key=lambda e: e.metrics.get("split") != "val")
+    if evs:
+        mr = evs[0].metrics["oracle"]["mr"]
+        split = evs[0].metrics.get("split", "?")
+        refs[f"oracle ({split})"] = {m: float(mr[m]) for m in CURVE_METRICS if m in mr}
+    else:
+        notes.append(
+            "no oracle: no evaluation on the synthetic world (python -m home_lab.evaluate)"
+        )
+    cv = [r for r in records if r.kind == "train" and r.ok and r.model == "constant_velocity"]
+    cv_mean = {}
+    for m in CURVE_METRICS:
+        found = [(r.metrics.get("val") or {}).get(f"val/{m}") for r in cv]
+        numbers = [float(v) for v in found if v is not None]
+        if numbers and len(numbers) == len(found):
+            cv_mean[m] = float(np.mean(numbers))
+    if cv_mean:
+        refs["constant velocity"] = cv_mean
+    else:
+        notes.append(
+            "no constant velocity: no run of python -m home_lab.train model=constant_velocity"
+        )
+    return refs, notes
+
+
+def _group_label(run: RunRecord, n: int | None) -> str:
+    name = f"{run.sweep or '-'}/{run.model}" + (f" k={run.num_modes}" if run.num_modes else "")
+    return name + (f" n={n}" if n is not None else "")
+
+
+def _epoch_points(frame: pd.DataFrame) -> pd.DataFrame:
+    """Columns ``x`` (epoch) and the metrics logged of a CSV log: the first val row of each
+    epoch (the fit's; the re-validation of the best checkpoint after it is left out)."""
+    cols = {f"val/{m}": m for m in CURVE_METRICS if f"val/{m}" in frame}
+    v = frame.dropna(subset=list(cols), how="all").drop_duplicates("epoch")
+    return v[["epoch", *cols]].rename(columns={"epoch": "x", **cols})
+
+
+def learning_curves(records: Sequence[RunRecord]) -> tuple[list[Curve], list[str]]:
+    """Val MR_1 / MR_6 / minFDE_6 per epoch from ``logs/metrics.csv``: one curve per sweep,
+    model, K and training-sample count (its seeds averaged); and the runs left out."""
+    groups: dict[str, list[tuple[RunRecord, pd.DataFrame]]] = {}
+    notes: list[str] = []
+    missing: list[str] = []
+    for model in CURVE_MODELS:
+        for run in curve_runs(records, model):
+            frame = read_log(run)
+            if frame is None or not any(f"val/{m}" in frame for m in CURVE_METRICS):
+                missing.append(run.label())
+                continue
+            label = _group_label(run, train_samples(run))
+            groups.setdefault(label, []).append((run, _epoch_points(frame)))
+    if missing:
+        notes.append(f"{len(missing)} run(s) without val metrics in logs/metrics.csv "
+                     f"(e.g. {missing[0]})")  # fmt: skip
+    curves = [
+        _curve(label, pd.concat([p for _, p in members]), [r for r, _ in members])
+        for label, members in groups.items()
+    ]
+    return curves, notes
+
+
+def _draw_metric(ax: plt.Axes, metric: str, curves: Sequence[Curve], refs: dict) -> None:
+    scale = 100.0 if metric.startswith("MR") else 1.0
+    for i, c in enumerate(curves):
+        if metric not in c.mean:
+            continue
+        colour = f"C{i}"
+        ax.plot(c.x, scale * c.mean[metric], "o-", color=colour, label=c.label, ms=3)
+        if len(c.runs) > 1:
+            ax.fill_between(c.x, scale * c.low[metric], scale * c.high[metric], color=colour,
+                            alpha=0.2, lw=0)  # fmt: skip
+    for (name, values), style in zip(refs.items(), ("--", ":"), strict=False):
+        if metric in values:
+            ax.axhline(scale * values[metric], ls=style, color="k", lw=1, label=name)
+    unit = "(%)" if scale == 100.0 else "(m)"
+    ax.set(ylabel=f"val {metric.replace('_', '$_')}$ {unit}", title=f"validation {metric}")
+
+
+def _curve_figure(name: str, curves: list[Curve], refs: dict, xlabel: str, log_x: bool,
+                  path: Path, notes: list[str]) -> Figure:  # fmt: skip
+    fig, axes = plt.subplots(1, len(CURVE_METRICS), figsize=(15, 4))
+    for ax, metric in zip(axes, CURVE_METRICS, strict=True):
+        _draw_metric(ax, metric, curves, refs)
+        ax.set(xlabel=xlabel)
+        if log_x:  # ticks at the sample counts drawn
+            xs = sorted({int(x) for c in curves for x in c.x})
+            ax.set_xscale("log")
+            ax.set_xticks(xs, [f"{x:,}" for x in xs])
+            ax.xaxis.set_minor_locator(NullLocator())
+        else:
+            ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    if axes[-1].get_legend_handles_labels()[0]:
+        axes[-1].legend(fontsize=6)
+    runs = tuple(r for c in curves for r in c.runs)
+    note = "partial: " + "; ".join(notes) if notes else None
+    return Figure(name, save_figure(fig, path), note, runs)
+
+
+def learning_figure(records: Sequence[RunRecord], out: Path) -> Figure:
+    """Val MR_1, MR_6, minFDE_6 per epoch of the heatmap and regression training runs (seeds:
+    mean and min-max band), with the oracle and constant velocity as horizontal lines."""
+    curves, notes = learning_curves(records)
+    if not curves:
+        why = "; ".join(notes) or "no heatmap or regression training run"
+        return Figure("learning", None, f"no learning curves: {why}")
+    refs, ref_notes = reference_lines(records)
+    path = out / "fig_learning.png"
+    return _curve_figure("learning", curves, refs, "epoch", False, path, notes + ref_notes)
+
+
+def scaling_curves(records: Sequence[RunRecord]) -> tuple[list[Curve], list[str]]:
+    """Final val MR_1 / MR_6 / minFDE_6 (``metrics.json``) against the training-sample count,
+    one curve per model: the ``data_scaling`` sweep's runs, or every run when it has none."""
+    curves, notes = [], []
+    for model in CURVE_MODELS:
+        runs = [r for r in curve_runs(records, model) if r.ok]
+        if any(r.sweep == SCALING_SWEEP for r in runs):
+            runs = [r for r in runs if r.sweep == SCALING_SWEEP]
+        elif runs:
+            notes.append(f"{model}: no {SCALING_SWEEP} sweep run; every run drawn")
+        rows, used = [], []
+        for run in runs:
+            n, val = train_samples(run), run.metrics.get("val") or {}
+            if n is None:
+                notes.append(f"{run.label()}: training-sample count unknown (config.yaml)")
+                continue
+            rows.append({"x": n, **{m: val.get(f"val/{m}", np.nan) for m in CURVE_METRICS}})
+            used.append(run)
+        if rows:
+            curves.append(_curve(model, pd.DataFrame(rows).astype(float), used))
+    return curves, notes
+
+
+def data_scaling_figure(records: Sequence[RunRecord], out: Path) -> Figure:
+    """Final val MR_1, MR_6, minFDE_6 against the number of training samples (log x), heatmap
+    and regression (seeds: mean and min-max band), with the oracle as a horizontal line."""
+    curves, notes = scaling_curves(records)
+    if not curves:
+        why = "; ".join(notes) or f"no heatmap or regression training run ({SCALING_SWEEP} sweep)"
+        return Figure("data_scaling", None, why)
+    refs, ref_notes = reference_lines(records)
+    refs = {k: v for k, v in refs.items() if k.startswith("oracle")}
+    notes += [n for n in ref_notes if n.startswith("no oracle")]
+    path = out / "fig_data_scaling.png"
+    return _curve_figure("data_scaling", curves, refs, "training samples", True, path, notes)

@@ -1,0 +1,162 @@
+"""The learning-curve and data-scaling figures (issue 11): hand-written run folders with CSV
+logs of known values; the plotted numbers are compared with those values, computed here."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import pytest
+import yaml
+from report_runs import write_eval_run, write_train_run
+
+from home_lab.reporting import curves as figs
+from home_lab.reporting.build import build_report
+from home_lab.reporting.collect import RunRecord, collect_runs
+
+METRICS = ("MR_1", "MR_6", "minFDE_6")
+EPOCHS = 3
+
+
+def _set_config(run: Path, **data: Any) -> None:
+    """Add ``data`` keys (e.g. ``max_train_samples``, ``source``) to a run's config.yaml."""
+    cfg = yaml.safe_load((run / "config.yaml").read_text())
+    cfg["data"].update(data)
+    (run / "config.yaml").write_text(yaml.safe_dump(cfg))
+
+
+def _write_log(run: Path, rng: np.random.Generator) -> np.ndarray:
+    """A Lightning CSVLogger file: train-loss rows, one val row per epoch, then the re-run
+    validation of the best checkpoint (same epoch, other values: not a point of the curve).
+    Returns the (EPOCHS, 3) per-epoch val values of METRICS."""
+    values = rng.uniform(0.05, 3.0, (EPOCHS, len(METRICS)))
+    rows: list[dict[str, float]] = []
+    for epoch in range(EPOCHS):
+        for s in range(2):
+            rows.append({"epoch": epoch, "step": 2 * epoch + s, "train/loss": 1.0 / (s + 1)})
+        val = {f"val/{m}": v for m, v in zip(METRICS, values[epoch], strict=True)}
+        rows.append({"epoch": epoch, "step": 2 * epoch + 1, **val})
+    rows.append({"epoch": EPOCHS - 1, "step": 2 * EPOCHS, **{f"val/{m}": 99.0 for m in METRICS}})
+    (run / "logs").mkdir()
+    pd.DataFrame(rows).to_csv(run / "logs" / "metrics.csv", index=False)
+    return values
+
+
+def _val(rng: np.random.Generator) -> dict[str, float]:
+    return {m: float(v) for m, v in zip(METRICS, rng.uniform(0.05, 3.0, 3), strict=True)}
+
+
+@pytest.fixture
+def runs(tmp_path: Path) -> dict[str, Any]:
+    """Two heatmap seeds and a regression K=6 run with logs, a K=1 regression run (left out),
+    a heatmap run without a log, constant velocity, and an evaluation holding the oracle."""
+    rng = np.random.default_rng(0)
+    root = tmp_path / "runs"
+    logs = {}
+    specs = (("h0", "heatmap", 0, 6), ("h1", "heatmap", 1, 6), ("r0", "regression", 0, 6),
+             ("r1k1", "regression", 0, 1))  # fmt: skip
+    for name, head, seed, k in specs:
+        run = write_train_run(root / name, head, "table2_output", seed, _val(rng), num_modes=k)
+        _set_config(run, source={"n_train": 800})
+        logs[name] = _write_log(run, rng)
+    write_train_run(root / "nolog", "heatmap", "other", 0, _val(rng))
+    cv_val = _val(rng)
+    cv = write_train_run(root / "cv", "heatmap", None, 0, cv_val)
+    metrics = json.loads((cv / "metrics.json").read_text())
+    (cv / "metrics.json").write_text(json.dumps({**metrics, "model": "constant_velocity"}))
+    ev = write_eval_run(root / "eval", root / "h0", "heatmap", 0, rng)
+    return {"root": root, "logs": logs, "cv": cv_val, "oracle": ev["oracle"]["mr"]}
+
+
+def _by_label(curves: list[figs.Curve]) -> dict[str, figs.Curve]:
+    return {c.label: c for c in curves}
+
+
+def test_learning_curves_are_the_csv_values(runs: dict[str, Any], tmp_path: Path) -> None:
+    records = collect_runs([runs["root"]])
+    curves, notes = figs.learning_curves(records)
+    by = _by_label(curves)
+    assert set(by) == {"table2_output/heatmap n=800", "table2_output/regression k=6 n=800"}
+    heat, reg = by["table2_output/heatmap n=800"], by["table2_output/regression k=6 n=800"]
+    both = np.stack([runs["logs"]["h0"], runs["logs"]["h1"]])  # (seeds, epochs, metrics)
+    for j, m in enumerate(METRICS):
+        np.testing.assert_array_equal(heat.x, np.arange(EPOCHS))
+        np.testing.assert_allclose(heat.mean[m], both[:, :, j].mean(0))
+        np.testing.assert_allclose(heat.low[m], both[:, :, j].min(0))
+        np.testing.assert_allclose(heat.high[m], both[:, :, j].max(0))
+        np.testing.assert_allclose(reg.mean[m], runs["logs"]["r0"][:, j])
+    assert len(heat.runs) == 2 and len(reg.runs) == 1
+    assert any("nolog" in n and "metrics.csv" in n for n in notes)
+    refs, ref_notes = figs.reference_lines(records)
+    assert not ref_notes
+    assert refs["oracle (val)"] == {m: runs["oracle"][m] for m in METRICS}
+    assert refs["constant velocity"] == pytest.approx(runs["cv"])
+    fig = figs.learning_figure(records, tmp_path / "out")
+    assert fig.name == "learning" and fig.path == tmp_path / "out" / "fig_learning.png"
+    assert fig.path.stat().st_size > 0 and "nolog" in (fig.note or "")
+
+
+def _scaling_runs(root: Path, rng: np.random.Generator) -> dict[tuple[str, int], list[float]]:
+    """data_scaling sweep runs (two seeds at 2000) and one table2_output run (not drawn:
+    the sweep has runs); returns the val MR_6 of each (model, n)."""
+    mr6: dict[tuple[str, int], list[float]] = {}
+    for head in ("heatmap", "regression"):
+        for i, (n, seed) in enumerate(((2000, 0), (2000, 1), (8000, 0), (32000, 0))):
+            val = _val(rng)
+            run = write_train_run(root / f"{head}{i}", head, "data_scaling", seed, val)
+            _set_config(run, max_train_samples=n, source={"n_train": 32000})
+            mr6.setdefault((head, n), []).append(val["MR_6"])
+        run = write_train_run(root / f"{head}_t2", head, "table2_output", 0, _val(rng))
+        _set_config(run, source={"n_train": 20000})
+    return mr6
+
+
+def test_data_scaling_points_are_the_runs_values(tmp_path: Path) -> None:
+    rng = np.random.default_rng(1)
+    mr6 = _scaling_runs(tmp_path / "runs", rng)
+    records = collect_runs([tmp_path / "runs"])
+    curves, notes = figs.scaling_curves(records)
+    assert not notes
+    by = _by_label(curves)
+    for head in ("heatmap", "regression"):
+        np.testing.assert_array_equal(by[head].x, [2000, 8000, 32000])
+        expected = [np.mean(mr6[(head, n)]) for n in (2000, 8000, 32000)]
+        np.testing.assert_allclose(by[head].mean["MR_6"], expected)
+        np.testing.assert_allclose(by[head].high["MR_6"][0], max(mr6[(head, 2000)]))
+    fig = figs.data_scaling_figure(records, tmp_path / "out")
+    assert fig.path == tmp_path / "out" / "fig_data_scaling.png" and fig.path.is_file()
+    assert "no oracle" in (fig.note or "")  # no evaluation: a note, not a crash
+
+
+def test_sample_count_falls_back_to_the_world_size(tmp_path: Path) -> None:
+    run = write_train_run(tmp_path / "a", "heatmap", None, 0, _val(np.random.default_rng(2)))
+    rec = RunRecord(path=run, kind="train", status="ok")
+    assert figs.train_samples(rec) is None  # neither key: unknown
+    _set_config(run, max_train_samples=None, source={"n_train": 800})
+    assert figs.train_samples(rec) == 800
+    _set_config(run, max_train_samples=2000)
+    assert figs.train_samples(rec) == 2000
+
+
+def test_missing_pieces_are_notes_not_crashes(runs: dict[str, Any], tmp_path: Path) -> None:
+    records = [r for r in collect_runs([runs["root"]]) if r.kind == "train"]
+    records = [r for r in records if r.model != "constant_velocity"]
+    fig = figs.learning_figure(records, tmp_path / "out")
+    assert fig.path is not None and fig.path.is_file()
+    assert "no oracle" in (fig.note or "") and "no constant velocity" in (fig.note or "")
+    for make, name in ((figs.learning_figure, "learning"),
+                       (figs.data_scaling_figure, "data_scaling")):  # fmt: skip
+        empty = make([], tmp_path / "empty")
+        assert empty.name == name and empty.path is None and empty.note
+
+
+def test_the_report_lists_both_figures(runs: dict[str, Any], tmp_path: Path) -> None:
+    report = build_report([runs["root"]], tmp_path / "report", with_qualitative=False)
+    names = [f.name for f in report.figures]
+    assert names[-2:] == ["learning", "data_scaling"] and "training" in names
+    text = report.readme.read_text()
+    assert "![learning](fig_learning.png)" in text
+    assert "![data_scaling](fig_data_scaling.png)" in text
