@@ -21,6 +21,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from home_lab.config import CONFIG_DIR
 from home_lab.raster.channels import CENTERLINE
 from home_lab.raster.demo_scene import synthetic_sample
 from home_lab.raster.draw import (
@@ -30,8 +31,8 @@ from home_lab.raster.draw import (
     draw_polylines,
 )
 from home_lab.raster.rasterizer import Rasterizer
+from home_lab.reporting.raster_picture import load_rasterizer
 from home_lab.types import AgentSample
-from home_lab.viz import CONF_DIR, load_rasterizer
 
 AV2_SCENARIO = (
     Path(__file__).resolve().parents[1]
@@ -116,7 +117,7 @@ def main() -> None:
     print(header)
     print("|---|---:|---:|---:|---:|")
     for preset in ("paper", "cpu"):
-        raster = load_rasterizer(CONF_DIR / f"{preset}.yaml")
+        raster = load_rasterizer(Path(CONFIG_DIR) / "raster" / f"{preset}.yaml")
         shape = raster.shape
         for scene_name, sample in _scenes().items():
             rng = np.random.default_rng(0)

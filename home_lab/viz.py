@@ -29,7 +29,12 @@ from omegaconf.errors import OmegaConfBaseException
 
 from home_lab.config import CONFIG_DIR
 from home_lab.raster.rasterizer import Rasterizer
-from home_lab.reporting.raster_picture import composite, load_sample, render_raster_png
+from home_lab.reporting.raster_picture import (
+    composite,
+    load_rasterizer,
+    load_sample,
+    render_raster_png,
+)
 
 __all__ = ["CONF_DIR", "composite", "draw", "load_rasterizer", "load_sample", "main"]
 
@@ -76,16 +81,6 @@ def options(cfg: DictConfig) -> VizOptions:
         raise ValueError(f"home_lab.viz: bad option: {exc}") from exc
     assert isinstance(opts, VizOptions)
     return opts
-
-
-def load_rasterizer(config: Path) -> Rasterizer:
-    """Instantiate the Rasterizer of a raster yaml file (e.g. ``conf/raster/*.yaml``)."""
-    if not config.is_file():
-        raise FileNotFoundError(f"raster config not found: {config}")
-    raster = instantiate(OmegaConf.load(config))
-    if not isinstance(raster, Rasterizer):
-        raise ValueError(f"{config}: _target_ must be a Rasterizer, got {type(raster).__name__}")
-    return raster
 
 
 def draw(opts: VizOptions) -> Path:

@@ -23,8 +23,9 @@ import torch  # noqa: E402
 from hydra.utils import instantiate  # noqa: E402
 from omegaconf import DictConfig, OmegaConf  # noqa: E402
 
-from home_lab.checkpoints import load_checkpoint  # noqa: E402
+from home_lab.checkpoints import load_checkpoint
 from home_lab.data.dataset import CachedSampleDataset, collate  # noqa: E402
+from home_lab.evaluation.setup import resolve_checkpoint  # noqa: E402
 from home_lab.geometry import Grid  # noqa: E402
 from home_lab.lit_module import HomeLitModule  # noqa: E402
 from home_lab.raster.channels import ChannelLayout  # noqa: E402
@@ -40,14 +41,10 @@ def load_module(run_dir: Path) -> tuple[HomeLitModule, DictConfig]:
         raise FileNotFoundError(f"{cfg_path}: a training run's resolved config is needed")
     cfg = OmegaConf.load(cfg_path)
     assert isinstance(cfg, DictConfig)
-    ckpts = sorted((run_dir / "checkpoints").glob("*.ckpt"))
-    best = [c for c in ckpts if c.name != "last.ckpt"] or ckpts
-    if not best:
-        raise FileNotFoundError(f"{run_dir}/checkpoints: no checkpoint")
     module = instantiate(cfg.model)
-    if not isinstance(module, HomeLitModule) or not module.has_heatmap:
+    if not getattr(module, "has_heatmap", False):
         raise ValueError(f"{cfg_path}: model must be a HomeLitModule of a heatmap kind")
-    load_checkpoint(module, best[-1])
+    load_checkpoint(module, resolve_checkpoint(run_dir))  # the checkpoint chosen on val
     return module, cfg
 
 

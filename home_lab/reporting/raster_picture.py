@@ -14,6 +14,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from hydra.utils import instantiate  # noqa: E402
+from omegaconf import OmegaConf  # noqa: E402
 
 from home_lab.geometry import Grid  # noqa: E402
 from home_lab.raster.channels import (  # noqa: E402
@@ -23,6 +25,7 @@ from home_lab.raster.channels import (  # noqa: E402
     ChannelLayout,
     heading_to_rgb,
 )
+from home_lab.raster.rasterizer import Rasterizer  # noqa: E402
 from home_lab.reporting.figures import save_figure  # noqa: E402
 from home_lab.types import AgentSample  # noqa: E402
 
@@ -139,3 +142,13 @@ def load_sample(source: str, path: Path | None, map_dir: Path | None, seed: int)
     from home_lab.data.sources.argoverse1 import load_maps, read_sequence
 
     return build_sample(read_sequence(path, load_maps(map_dir)), max_agents=32)
+
+
+def load_rasterizer(config: Path) -> Rasterizer:
+    """Instantiate the Rasterizer of a raster yaml file (e.g. ``conf/raster/*.yaml``)."""
+    if not config.is_file():
+        raise FileNotFoundError(f"raster config not found: {config}")
+    raster = instantiate(OmegaConf.load(config))
+    if not isinstance(raster, Rasterizer):
+        raise ValueError(f"{config}: _target_ must be a Rasterizer, got {type(raster).__name__}")
+    return raster
