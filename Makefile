@@ -45,14 +45,16 @@ bench: setup
 	$(PY) -m bench
 
 # make demo: the demo world (generated on first use) -> HOME and the constant-velocity baseline
-# -> every sampler on the test split, with the checkpoint chosen on val -> reports/demo/.
+# -> every sampler on val (fits the probability calibration) and on the test split (applies it),
+# with the checkpoint chosen on val -> reports/demo/.
 # Each line is a command a user can run alone.
 DEMO       := runs/demo
 AV2_SAMPLE := tests/fixtures/av2_sample/0a1e6f0a-1817-4a98-b02e-db8c9327d151
 demo: setup
 	$(PY) -m home_lab.train preset=demo hydra.run.dir=$(DEMO)/home
 	$(PY) -m home_lab.train preset=demo model=constant_velocity hydra.run.dir=$(DEMO)/constant_velocity
-	$(PY) -m home_lab.evaluate ckpt_path=$(DEMO)/home split=test sampler=all hydra.run.dir=$(DEMO)/evaluate
+	$(PY) -m home_lab.evaluate ckpt_path=$(DEMO)/home split=val sampler=all hydra.run.dir=$(DEMO)/calibrate
+	$(PY) -m home_lab.evaluate ckpt_path=$(DEMO)/home split=test sampler=all calibration_from=$(DEMO)/calibrate hydra.run.dir=$(DEMO)/evaluate
 	$(PY) -m home_lab.report runs=$(DEMO) out=reports/demo qualitative_scene=$(AV2_SAMPLE)
 
 # Every table and figure of the paper: sweeps -> evaluation -> reports/ (SCALE = the preset:

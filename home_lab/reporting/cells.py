@@ -83,9 +83,16 @@ def newest_sweep(runs: Sequence[RunRecord]) -> list[RunRecord]:
     return [r for r in runs if r.sweep_dir in (None, newest)]
 
 
+def evaluations(runs: Sequence[RunRecord]) -> list[RunRecord]:
+    """The finished evaluations of ``runs`` (units), the test split first (the protocol scores
+    it where it has futures), then the newest folder name first."""
+    found = [e for r in runs for e in ([r] if r.kind == "evaluation" else r.evaluations) if e.ok]
+    order = sorted(found, key=lambda e: (e.metrics.get("split") == "test", str(e.path)))
+    return order[::-1]
+
+
 def _evaluation(run: RunRecord, label: str) -> dict[str, Any] | None:
-    sources = [run] if run.kind == "evaluation" else run.evaluations
-    for ev in sorted(sources, key=lambda e: str(e.path), reverse=True):  # newest name first
+    for ev in evaluations([run]):
         samplers = ev.metrics.get("samplers") or {}
         if label in samplers:
             return dict(samplers[label])

@@ -10,7 +10,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from home_lab.reporting.cells import Cell, cell_se, pick_runs
+from home_lab.reporting.cells import Cell, cell_se, evaluations, pick_runs
 from home_lab.reporting.collect import RunRecord
 from home_lab.reporting.figures import tradeoff_points
 from home_lab.reporting.tables import HEATMAP_SWEEPS, TableResult
@@ -48,7 +48,7 @@ class Comparison:
 
 def _scenes(records: Sequence[RunRecord]) -> int:
     runs = pick_runs(records, "heatmap", HEATMAP_SWEEPS)
-    evs = [e for r in runs for e in ([r] if r.kind == "evaluation" else r.evaluations) if e.ok]
+    evs = evaluations(runs)
     return (
         int(evs[0].metrics.get("num_labelled") or evs[0].metrics.get("num_samples") or 0)
         if evs

@@ -6,7 +6,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from home_lab.reporting.calibration_section import calibration_lines
-from home_lab.reporting.cells import pick_runs, run_metrics
+from home_lab.reporting.cells import evaluations, pick_runs, run_metrics
 from home_lab.reporting.claims import expectations, pct
 from home_lab.reporting.collect import RunRecord
 from home_lab.reporting.figures import Figure
@@ -19,8 +19,7 @@ ORACLE_KEYS = ("minFDE_1", "MR_1", "minFDE_6", "MR_6")
 def oracle_section(records: Sequence[RunRecord]) -> list[str]:
     """Model vs oracle (synthetic world: the best any forecaster can do), per sampler."""
     runs = pick_runs(records, "heatmap", HEATMAP_SWEEPS)
-    evs = [e for r in runs for e in ([r] if r.kind == "evaluation" else r.evaluations)]
-    evs = [e for e in evs if e.ok and e.metrics.get("oracle")]
+    evs = [e for e in evaluations(runs) if e.metrics.get("oracle")]
     if not evs:
         return ["No evaluation with oracle numbers (synthetic world, `python -m home_lab.evaluate"
                 " ... sampler=all`) was found."]  # fmt: skip
@@ -58,7 +57,7 @@ def _sampler_order(label: str) -> tuple[int, str]:
 def diagnostics(records: Sequence[RunRecord]) -> list[str]:
     """Numbers that tell noise, model and data apart when a claim does not show."""
     runs = pick_runs(records, "heatmap", HEATMAP_SWEEPS)
-    evs = [e for r in runs for e in ([r] if r.kind == "evaluation" else r.evaluations) if e.ok]
+    evs = evaluations(runs)
     if not evs:
         return ["No heatmap evaluation: nothing to diagnose."]
     m = evs[0].metrics
