@@ -166,9 +166,14 @@ def _group_label(run: RunRecord, n: int | None) -> str:
 
 def _epoch_points(frame: pd.DataFrame) -> pd.DataFrame:
     """Columns ``x`` (epoch) and the metrics logged of a CSV log: the first val row of each
-    epoch (the fit's; the re-validation of the best checkpoint after it is left out)."""
+    epoch that trained (the fit's; the re-validation of the best checkpoint after the fit,
+    logged at the epoch after the last, is left out)."""
     cols = {f"val/{m}": m for m in CURVE_METRICS if f"val/{m}" in frame}
     v = frame.dropna(subset=list(cols), how="all").drop_duplicates("epoch")
+    if "train/loss" in frame:  # the epochs that trained (constant velocity has none: keep all)
+        trained = frame.dropna(subset=["train/loss"])["epoch"].unique()
+        if len(trained):
+            v = v[v["epoch"].isin(trained)]
     return v[["epoch", *cols]].rename(columns={"epoch": "x", **cols})
 
 

@@ -29,8 +29,9 @@ def _set_config(run: Path, **data: Any) -> None:
 
 
 def _write_log(run: Path, rng: np.random.Generator) -> np.ndarray:
-    """A Lightning CSVLogger file: train-loss rows, one val row per epoch, then the re-run
-    validation of the best checkpoint (same epoch, other values: not a point of the curve).
+    """A Lightning CSVLogger file: train-loss rows, one val row per epoch, then re-run
+    validations of the best checkpoint (same epoch, or the epoch after the last: other
+    values, not points of the curve).
     Returns the (EPOCHS, 3) per-epoch val values of METRICS."""
     values = rng.uniform(0.05, 3.0, (EPOCHS, len(METRICS)))
     rows: list[dict[str, float]] = []
@@ -40,6 +41,8 @@ def _write_log(run: Path, rng: np.random.Generator) -> np.ndarray:
         val = {f"val/{m}": v for m, v in zip(METRICS, values[epoch], strict=True)}
         rows.append({"epoch": epoch, "step": 2 * epoch + 1, **val})
     rows.append({"epoch": EPOCHS - 1, "step": 2 * EPOCHS, **{f"val/{m}": 99.0 for m in METRICS}})
+    # Lightning logs trainer.validate() after fit at epoch = max_epochs (seen in real runs)
+    rows.append({"epoch": EPOCHS, "step": 2 * EPOCHS, **{f"val/{m}": 77.0 for m in METRICS}})
     (run / "logs").mkdir()
     pd.DataFrame(rows).to_csv(run / "logs" / "metrics.csv", index=False)
     return values
