@@ -52,6 +52,7 @@ class RunRecord:
         train_run: for an evaluation, the training run directory it evaluated.
         evaluations: for a training run, the evaluations of its checkpoints.
         sweep_dir: the Hydra sweep folder (holding ``multirun.yaml``) of a multirun job.
+        scale: what the run's preset sets, in physical units (see :func:`describe_scale`).
     """
 
     path: Path
@@ -69,6 +70,7 @@ class RunRecord:
     train_run: Path | None = None
     evaluations: list[RunRecord] = field(default_factory=list)
     sweep_dir: Path | None = None
+    scale: str | None = None
 
     @property
     def ok(self) -> bool:
@@ -133,7 +135,42 @@ def describe_config(cfg: DictConfig) -> dict[str, Any]:
         "data": str(data.get("name", "unknown")) if isinstance(data, DictConfig) else "unknown",
         "seed": int(seed) if isinstance(seed, int) else None,
         "sweep": cfg.get("sweep_name"),
+        "scale": describe_scale(cfg),
     }
+
+
+def describe_scale(cfg: DictConfig) -> str | None:
+    """What a run's preset sets, in physical units: ``preset=demo: raster 112 px at 1.0 m/px,
+    width 0.25, target sigma 2.0 m, sampling at 0.25 m/px, world 800/200/200, 3 epochs``."""
+    try:
+        preset = OmegaConf.select(cfg, "preset.name")
+        if preset is None:
+            return None
+        parts = []
+        size, res = (
+            OmegaConf.select(cfg, "raster.size_px"),
+            OmegaConf.select(cfg, "raster.resolution_m"),
+        )
+        if size is not None:
+            parts.append(f"raster {size} px at {res} m/px")
+        width = OmegaConf.select(cfg, "preset.width_mult")
+        if width is not None:
+            parts.append(f"width {width}")
+        sigma = OmegaConf.select(cfg, "head.sigma_m")
+        if sigma is not None:
+            parts.append(f"target sigma {sigma} m")
+        sample = OmegaConf.select(cfg, "sampler.sample_resolution_m")
+        if sample is not None:
+            parts.append(f"sampling at {sample} m/px")
+        n = [OmegaConf.select(cfg, f"data.source.n_{s}") for s in ("train", "val", "test")]
+        if all(v is not None for v in n):
+            parts.append("world " + "/".join(str(v) for v in n))
+        epochs = OmegaConf.select(cfg, "trainer.max_epochs")
+        if epochs is not None:
+            parts.append(f"{epochs} epochs")
+    except OmegaConfBaseException:
+        return None
+    return f"preset={preset}: " + ", ".join(parts)
 
 
 def _status(run: Path, has_metrics: bool) -> tuple[str, str | None, list[str]]:

@@ -155,6 +155,15 @@ def protocol_line(runs: Sequence[Sequence[RunRecord]]) -> str:
     return "Scored on: " + "; ".join(sorted(seen)) + "."
 
 
+def scale_lines(records: Sequence[RunRecord]) -> list[str]:
+    """What the runs' presets set (sizes in metres and pixels), one line per distinct scale."""
+    scales = sorted({r.scale for r in records if r.kind == "train" and r.scale})
+    if not scales:
+        return []
+    return ["Scale of the runs (what the preset sets; physical sizes keep their meaning in "
+            "metres across presets):", "", *(f"- {s}" for s in scales), ""]  # fmt: skip
+
+
 def render_readme(
     tables: dict[str, TableResult],
     markdown: dict[str, str],
@@ -174,6 +183,7 @@ def render_readme(
         "its test set, Tables II and III on val; the split and checkpoint of ours are named",
         "under each table). Missing cells (--) say why below their table.",
         "",
+        *scale_lines(records),
         "## What the paper leads us to expect, measured",
         "",
         *expectations(tables, records),

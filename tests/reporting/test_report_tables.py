@@ -243,3 +243,22 @@ def test_claims_are_decided_beyond_two_standard_errors(
     assert text.startswith(verdict)
     if "undecided" in verdict:
         assert "200 scenes" in text and "SCALE=medium" in text
+
+
+@pytest.mark.parametrize(
+    ("preset", "expected"),
+    [
+        ("demo", "preset=demo: raster 112 px at 1.0 m/px, width 0.25, target sigma 2.0 m, "
+                 "sampling at 0.25 m/px, world 800/200/200, 3 epochs"),
+        ("paper", "preset=paper: raster 224 px at 0.5 m/px, width 1.0, target sigma 2.0 m, "
+                  "sampling at 0.25 m/px, world 200000/39472/2000, 16 epochs"),
+    ],
+    ids=["demo", "paper"],
+)  # fmt: skip
+def test_the_report_says_what_a_preset_changes(
+    preset: str, expected: str, compose_config: Any
+) -> None:
+    """From the real composed config: the same metres (sigma, sampling) on both grids."""
+    from home_lab.reporting.collect import describe_scale
+
+    assert describe_scale(compose_config([f"preset={preset}"])) == expected
