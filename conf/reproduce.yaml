@@ -12,6 +12,7 @@ only: [table2_output, modalities]   # sweeps among table2_output, modalities, sa
 launcher: basic             # basic | joblib | submitit (needs the slurm extra)
 work: null                  # output folder of every run (null: multirun/reproduce/<scale>-<dataset>)
 out: reports                # report folder
+qualitative_scene: tests/fixtures/av2_sample/0a1e6f0a-1817-4a98-b02e-db8c9327d151  # the real AV2 panel (null: none)
 completion: true            # train the completion model (false: the evaluator's fallback)
 dry_run: false              # print the commands only
 train_overrides: []         # overrides for every training run, e.g. '["trainer.max_epochs=1"]'

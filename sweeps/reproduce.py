@@ -141,7 +141,12 @@ def main(a: DictConfig) -> None:
                        f"hydra.run.dir={work / 'evaluate' / f'{sweep}-{job.name}'}",
                        *completion], logs, a.dry_run)  # fmt: skip
     runs = work.relative_to(REPO) if work.is_relative_to(REPO) else work  # as the report says
-    ok &= step("report", ["home_lab.report", f"runs={runs}", f"out={out}"], logs, a.dry_run)
+    scene = (
+        a.qualitative_scene if a.qualitative_scene and Path(a.qualitative_scene).is_dir() else None
+    )
+    report = ["home_lab.report", f"runs={runs}", f"out={out}"]
+    report += [f"qualitative_scene={scene}"] if scene else []
+    ok &= step("report", report, logs, a.dry_run)
     print(f"report: {out / 'README.md'}" + ("" if ok else " (some steps failed: see above)"))
     if not ok:
         raise SystemExit(1)

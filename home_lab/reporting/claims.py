@@ -138,4 +138,10 @@ def expectations(tables: dict[str, TableResult], records: Sequence[RunRecord]) -
             f"to L={ll}): {decide(comps, n)}; step by step {lower}/{len(steps)} lower minFDE_6, "
             f"{raise_}/{len(steps)} do not lower MR_6 ({curve})."
         )
+    seeds = {r.seed for r in pick_runs(records, "heatmap", HEATMAP_SWEEPS)}
+    if len(seeds) < 2:
+        lines.append(
+            "- One seed: the standard errors cover the scenes, not the spread between training "
+            "runs; `seeds=[0,1,2]` adds it (the paper's claims need both)."
+        )
     return lines
