@@ -3,8 +3,8 @@
 The network it holds (``net``) is a :class:`~home_lab.models.forecasts.Forecaster`: HOME with
 a heatmap, scalar-bottleneck or regression head, the trajectory-completion MLP, or the
 constant-velocity baseline. Training calls ``net.loss(batch)``; validation and the evaluator
-call ``net.forecasts(batch, sampler, k)``; this module adds the optimiser, the scheduler, the
-memory format and the validation metrics, and asks nothing about the kind.
+call ``net.forecasts(batch, ForecastQuery(sampler, k))``; this module adds the optimiser, the
+scheduler, the memory format and the validation metrics, and asks nothing about the kind.
 
 Validation logs ``val/loss``, and ``val/minFDE_k``, ``val/MR_k`` and ``val/minADE_k`` (where the
 kind forecasts whole trajectories) for k in ``val_ks`` (Argoverse semantics,
@@ -24,7 +24,7 @@ from torchmetrics import MetricCollection
 
 from home_lab.checkpoints import check_state_dict, describe, upgrade_state_dict
 from home_lab.metrics import MinADE, MinFDE, MissRate
-from home_lab.models.forecasts import Forecaster, Forecasts
+from home_lab.models.forecasts import Forecaster, ForecastQuery, Forecasts
 from home_lab.samplers import Sampler
 from home_lab.types import MISS_THRESHOLD_M, Batch
 
@@ -124,7 +124,8 @@ class HomeLitModule(L.LightningModule):
         self, batch: Batch, k: int, k_max: int | None = None, exact_curve: bool = False
     ) -> Forecasts:
         """The network's forecasts of ``batch`` with this module's sampler."""
-        return self.forecaster.forecasts(self.prepared(batch), self.sampler, k, k_max, exact_curve)
+        query = ForecastQuery(self.sampler, k, k_max, exact_curve)
+        return self.forecaster.forecasts(self.prepared(batch), query)
 
     # --- Lightning hooks ----------------------------------------------------------------
 

@@ -25,6 +25,7 @@ from typing import Final
 import torch
 
 from home_lab.geometry import Grid
+from home_lab.samplers import endpoint_probabilities
 from home_lab.types import MISS_THRESHOLD_M
 
 BACKGROUND_M: Final = 5.0
@@ -40,12 +41,15 @@ def heatmap_mass(
 ) -> dict[str, torch.Tensor]:
     """Mass of the normalised heatmap near the truth, near the modes, and far from both.
 
+    Each is the covered mass of disks (pixel centres within the radius, inclusive) as
+    :func:`~home_lab.samplers.endpoint_probabilities` measures it: one minus its ``miss``.
+
     Args:
         heatmap: (B, H, W) non-negative heatmap on ``grid``.
         grid: the heatmap's grid.
         truth: (B, 2) true endpoints, metres (target frame).
         modes: (B, K, 2) sampled endpoints, metres.
-        radius_m: the "near" radius (m), pixel centres within it count (inclusive).
+        radius_m: the "near" radius (m).
         background_m: the "far" distance (m) from every mode and from the truth.
 
     Returns:
@@ -55,28 +59,12 @@ def heatmap_mass(
         raise ValueError(
             f"heatmap_mass: need 0 < radius_m <= background_m, got {radius_m}, {background_m}"
         )
-    mass = heatmap.double()
-    mass = mass / mass.sum(dim=(1, 2), keepdim=True).clamp_min(1e-300)  # (B, H, W)
-    x, y = grid.pixel_centres_t(device=heatmap.device, dtype=torch.float64)
-    px = x[None, None, :]  # (1, 1, W)
-    py = y[None, :, None]  # (1, H, 1)
-
-    def distance(points: torch.Tensor) -> torch.Tensor:
-        """(B, P, 2) points -> (B, H, W) distance of each pixel centre to the nearest one."""
-        best = None
-        for j in range(points.shape[1]):
-            p = points[:, j].double()
-            d = torch.hypot(px - p[:, 0, None, None], py - p[:, 1, None, None])  # (B, H, W)
-            best = d if best is None else torch.minimum(best, d)
-        assert best is not None
-        return best
-
-    d_truth = distance(truth[:, None])
-    d_modes = distance(modes)
+    heat, res = heatmap.double(), grid.resolution_m
+    truth = truth.double()[:, None]  # (B, 1, 2)
+    modes = modes.double()
+    both = torch.cat([modes, truth], dim=1)  # (B, K + 1, 2)
     return {
-        "mass_near_truth": (mass * (d_truth <= radius_m)).sum(dim=(1, 2)),
-        "mass_near_modes": (mass * (d_modes <= radius_m)).sum(dim=(1, 2)),
-        "background_mass": (mass * ((d_modes > background_m) & (d_truth > background_m))).sum(
-            dim=(1, 2)
-        ),
+        "mass_near_truth": 1.0 - endpoint_probabilities(heat, truth, res, radius_m).miss,
+        "mass_near_modes": 1.0 - endpoint_probabilities(heat, modes, res, radius_m).miss,
+        "background_mass": endpoint_probabilities(heat, both, res, background_m).miss,
     }

@@ -15,8 +15,7 @@ import torch
 from torch import nn
 
 from home_lab.geometry import Grid
-from home_lab.models.forecasts import Forecasts, LabelForecast
-from home_lab.samplers import Sampler
+from home_lab.models.forecasts import ForecastQuery, Forecasts, LabelForecast
 from home_lab.types import Batch
 
 
@@ -93,14 +92,7 @@ class ConstantVelocityForecaster(nn.Module):
         """Nothing to train."""
         return None
 
-    def forecasts(
-        self,
-        batch: Batch,
-        sampler: Sampler | None,
-        k: int,
-        k_max: int | None = None,
-        exact_curve: bool = False,
-    ) -> Forecasts:
+    def forecasts(self, batch: Batch, query: ForecastQuery) -> Forecasts:
         """Its trajectories, one per speed factor, uniform probabilities."""
         traj, prob = self(batch.history, batch.agent_mask)
         ends = traj[:, :, -1]

@@ -14,9 +14,8 @@ from torch import nn
 
 from home_lab.geometry import Grid
 from home_lab.losses import completion_loss
-from home_lab.models.forecasts import Forecasts, LabelForecast
+from home_lab.models.forecasts import ForecastQuery, Forecasts, LabelForecast
 from home_lab.models.history import HISTORY_FEATURES
-from home_lab.samplers import Sampler
 from home_lab.types import Batch
 
 
@@ -95,14 +94,7 @@ class TrajectoryCompletion(nn.Module):
         loss = completion_loss(traj, batch.future, valid)
         return loss, {"completion": loss}
 
-    def forecasts(
-        self,
-        batch: Batch,
-        sampler: Sampler | None,
-        k: int,
-        k_max: int | None = None,
-        exact_curve: bool = False,
-    ) -> Forecasts:
+    def forecasts(self, batch: Batch, query: ForecastQuery) -> Forecasts:
         """One trajectory per sample, completed from its true endpoint (label ``completion``)."""
         traj = self(batch.history[:, 0], batch.future[:, -1:])  # (B, 1, T_f, 2)
         ends = traj[:, :, -1]

@@ -68,6 +68,23 @@ class Forecasts:
         return self.labels.get(preferred) or next(iter(self.labels.values()))
 
 
+@dataclass(frozen=True)
+class ForecastQuery:
+    """What a caller asks of :meth:`Forecaster.forecasts`.
+
+    Attributes:
+        sampler: heatmap -> endpoints (heatmap kinds; the other kinds ignore it).
+        k: the headline K.
+        k_max: the largest k of the MR_k curve (None: ``k``).
+        exact_curve: see :meth:`~home_lab.samplers.Sampler.sample_sets`.
+    """
+
+    sampler: Sampler | None
+    k: int
+    k_max: int | None = None
+    exact_curve: bool = False
+
+
 class Forecaster(Protocol):
     """The interface of a HOME-lab network (an ``nn.Module``)."""
 
@@ -82,23 +99,9 @@ class Forecaster(Protocol):
         """Training loss on ``batch`` and its named parts; None: nothing to train."""
         ...
 
-    def forecasts(
-        self,
-        batch: Batch,
-        sampler: Sampler | None,
-        k: int,
-        k_max: int | None = None,
-        exact_curve: bool = False,
-    ) -> Forecasts:
-        """K forecasts per sample (and up to ``k_max`` for the curve).
-
-        Args:
-            batch: the batch (raster in the memory format the network expects).
-            sampler: heatmap -> endpoints (heatmap kinds; others ignore it).
-            k: the headline K.
-            k_max: the largest k of the MR_k curve (None: ``k``).
-            exact_curve: see :meth:`~home_lab.samplers.Sampler.sample_sets`.
-        """
+    def forecasts(self, batch: Batch, query: ForecastQuery) -> Forecasts:
+        """K forecasts per sample (and up to ``query.k_max`` for the curve); ``batch``'s
+        raster is in the memory format the network expects."""
         ...
 
 

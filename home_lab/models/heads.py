@@ -16,9 +16,8 @@ from torch import nn
 from home_lab.geometry import Grid
 from home_lab.losses import focal_loss, gaussian_target, regression_losses
 from home_lab.models.decoder import HeatmapDecoder
-from home_lab.models.forecasts import Forecasts, LabelForecast, from_sample_sets
+from home_lab.models.forecasts import ForecastQuery, Forecasts, LabelForecast, from_sample_sets
 from home_lab.models.layers import scaled
-from home_lab.samplers import Sampler
 from home_lab.types import Batch
 
 Losses = tuple[torch.Tensor, dict[str, torch.Tensor]]
@@ -67,20 +66,12 @@ class _HeatmapOutput(nn.Module):
         loss = focal_loss(out.heatmap_logits, target, batch.labelled)
         return loss, {"focal": loss}
 
-    def forecasts(
-        self,
-        out: HeadOutput,
-        grid: Grid | None,
-        sampler: Sampler | None,
-        k: int,
-        k_max: int | None = None,
-        exact_curve: bool = False,
-    ) -> Forecasts:
+    def forecasts(self, out: HeadOutput, grid: Grid | None, query: ForecastQuery) -> Forecasts:
         """The sampler's endpoints of the heatmap (every label it returns)."""
-        if sampler is None:
+        if query.sampler is None:
             raise ValueError(f"a {self.kind} head needs a sampler to forecast (set sampler=...)")
         heat = out.heatmap.float()  # (B, H, W)
-        sets = sampler.sample_sets(heat, k, k_max, exact_curve)
+        sets = query.sampler.sample_sets(heat, query.k, query.k_max, query.exact_curve)
         return Forecasts(from_sample_sets(*sets), heat, grid)
 
 
@@ -221,15 +212,7 @@ class RegressionHead(nn.Module):
         )  # fmt: skip
         return wta + self.classification_weight * cls, {"wta_l1": wta, "classification": cls}
 
-    def forecasts(
-        self,
-        out: HeadOutput,
-        grid: Grid | None,
-        sampler: Sampler | None,
-        k: int,
-        k_max: int | None = None,
-        exact_curve: bool = False,
-    ) -> Forecasts:
+    def forecasts(self, out: HeadOutput, grid: Grid | None, query: ForecastQuery) -> Forecasts:
         """Its K modes with their probabilities (label ``regression``; metrics keep the top k)."""
         assert out.endpoints is not None
         ends, prob = out.endpoints.float(), out.mode_probabilities

@@ -23,12 +23,11 @@ from torch import nn
 from home_lab.geometry import Grid
 from home_lab.models.backbone import RasterBackbone
 from home_lab.models.decoder import RangeExtension
-from home_lab.models.forecasts import Forecasts
+from home_lab.models.forecasts import ForecastQuery, Forecasts
 from home_lab.models.heads import HeadOutput, HeatmapHead, RegressionHead, ScalarBottleneckHead
 from home_lab.models.history import AgentEncoder
 from home_lab.models.interaction import TargetAttention
 from home_lab.models.layers import scaled
-from home_lab.samplers import Sampler
 from home_lab.types import Batch
 
 BackboneFactory = Callable[[int], RasterBackbone]
@@ -123,17 +122,10 @@ class HomeModel(nn.Module):
         out = self(batch.raster, batch.history, batch.agent_mask)
         return self.head.loss(out, batch, self.heatmap_grid)
 
-    def forecasts(
-        self,
-        batch: Batch,
-        sampler: Sampler | None,
-        k: int,
-        k_max: int | None = None,
-        exact_curve: bool = False,
-    ) -> Forecasts:
+    def forecasts(self, batch: Batch, query: ForecastQuery) -> Forecasts:
         """The head's forecasts of ``batch`` (:class:`~home_lab.models.forecasts.Forecaster`)."""
         out = self(batch.raster, batch.history, batch.agent_mask)
-        return self.head.forecasts(out, self.heatmap_grid, sampler, k, k_max, exact_curve)
+        return self.head.forecasts(out, self.heatmap_grid, query)
 
     def context(
         self, raster: torch.Tensor, history: torch.Tensor, agent_mask: torch.Tensor

@@ -10,17 +10,10 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
+from home_lab.reporting.cells import evaluations, sampler_order, units
 from home_lab.reporting.collect import RunRecord
 
 KEYS = ("p_minFDE_6", "brier_minFDE_6")
-ORDER = {"nms": 0, "kmeans": 1, "mr": 2, "regression": 3}
-
-
-def _evaluations(records: Sequence[RunRecord]) -> list[RunRecord]:
-    """Every ok evaluation record (top level or under its training run), test split first."""
-    evs = [e for r in records for e in ([r] if r.kind == "evaluation" else r.evaluations)]
-    evs = [e for e in evs if e.ok and _calibrated(e.metrics)]
-    return sorted(evs, key=lambda e: (e.metrics.get("split") != "test", e.label()))
 
 
 def _calibrated(metrics: dict[str, Any]) -> bool:
@@ -42,7 +35,7 @@ def calibration_lines(records: Sequence[RunRecord]) -> list[str]:
     Args:
         records: the run records (:func:`home_lab.reporting.collect.collect_runs`).
     """
-    evs = _evaluations(records)
+    evs = [e for e in evaluations(units(records)) if _calibrated(e.metrics)]
     if not evs:
         return [
             "No calibrated evaluation (run `python -m home_lab.evaluate ckpt_path=RUN "
@@ -59,7 +52,7 @@ def calibration_lines(records: Sequence[RunRecord]) -> list[str]:
         "|---|---:" + "|---:" * len(KEYS) + "|",
     ]
     samplers = m.get("samplers") or {}
-    for label in sorted(samplers, key=lambda s: (ORDER.get(s, 4), s)):
+    for label in sorted(samplers, key=sampler_order):
         entry = samplers[label]
         cal = entry.get("calibrated") if isinstance(entry, dict) else None
         if not isinstance(cal, dict):

@@ -83,6 +83,12 @@ def newest_sweep(runs: Sequence[RunRecord]) -> list[RunRecord]:
     return [r for r in runs if r.sweep_dir in (None, newest)]
 
 
+def sampler_order(label: str) -> tuple[int, str]:
+    """Sort key of sampler labels in report tables: NMS, KMeans, MR, regression, then FDE L."""
+    order = {"nms": 0, "kmeans": 1, "mr": 2, "regression": 3}
+    return (order.get(label, 4), label)
+
+
 def evaluations(runs: Sequence[RunRecord]) -> list[RunRecord]:
     """The finished evaluations of ``runs`` (units), the test split first (the protocol scores
     it where it has futures), then the newest folder name first."""

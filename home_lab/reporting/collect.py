@@ -53,6 +53,8 @@ class RunRecord:
         evaluations: for a training run, the evaluations of its checkpoints.
         sweep_dir: the Hydra sweep folder (holding ``multirun.yaml``) of a multirun job.
         scale: what the run's preset sets, in physical units (see :func:`describe_scale`).
+        train_samples: training samples an epoch draws (``data.max_train_samples``, else the
+            synthetic world's ``data.source.n_train``; None when neither is known).
     """
 
     path: Path
@@ -71,6 +73,7 @@ class RunRecord:
     evaluations: list[RunRecord] = field(default_factory=list)
     sweep_dir: Path | None = None
     scale: str | None = None
+    train_samples: int | None = None
 
     @property
     def ok(self) -> bool:
@@ -136,7 +139,17 @@ def describe_config(cfg: DictConfig) -> dict[str, Any]:
         "seed": int(seed) if isinstance(seed, int) else None,
         "sweep": cfg.get("sweep_name"),
         "scale": describe_scale(cfg),
+        "train_samples": _first_int(cfg, ("data.max_train_samples", "data.source.n_train")),
     }
+
+
+def _first_int(cfg: DictConfig, keys: tuple[str, ...]) -> int | None:
+    """The first of ``keys`` that holds an int in ``cfg`` (None if none does)."""
+    for key in keys:
+        value = OmegaConf.select(cfg, key, default=None, throw_on_resolution_failure=False)
+        if isinstance(value, int):
+            return value
+    return None
 
 
 def describe_scale(cfg: DictConfig) -> str | None:

@@ -19,7 +19,6 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from matplotlib.ticker import MaxNLocator, NullLocator  # noqa: E402
-from omegaconf import OmegaConf  # noqa: E402
 
 from home_lab.reporting.collect import RunRecord  # noqa: E402
 from home_lab.reporting.figures import Figure, run_labels, save_figure  # noqa: E402
@@ -110,22 +109,6 @@ def curve_runs(records: Sequence[RunRecord], model: str) -> list[RunRecord]:
     ]
 
 
-def train_samples(run: RunRecord) -> int | None:
-    """The number of training samples of a run, from its config: ``data.max_train_samples``,
-    else the synthetic world's ``data.source.n_train`` (None when neither is known)."""
-    for name in ("config.yaml", ".hydra/config.yaml"):
-        path = run.path / name
-        if not path.is_file():
-            continue
-        cfg = OmegaConf.load(path)
-        for key in ("data.max_train_samples", "data.source.n_train"):
-            value = OmegaConf.select(cfg, key, default=None, throw_on_resolution_failure=False)
-            if isinstance(value, int):
-                return value
-        return None
-    return None
-
-
 def reference_lines(records: Sequence[RunRecord]) -> tuple[dict[str, dict[str, float]], list[str]]:
     """The horizontal lines: ``oracle`` (``oracle["mr"]`` of the first evaluation on the
     synthetic world that has it, val split preferred) and ``constant velocity`` (the mean val
@@ -189,7 +172,7 @@ def learning_curves(records: Sequence[RunRecord]) -> tuple[list[Curve], list[str
             if frame is None or not any(f"val/{m}" in frame for m in CURVE_METRICS):
                 missing.append(run.label())
                 continue
-            label = _group_label(run, train_samples(run))
+            label = _group_label(run, run.train_samples)
             groups.setdefault(label, []).append((run, _epoch_points(frame)))
     if missing:
         notes.append(f"{len(missing)} run(s) without val metrics in logs/metrics.csv "
@@ -262,7 +245,7 @@ def scaling_curves(records: Sequence[RunRecord]) -> tuple[list[Curve], list[str]
             notes.append(f"{model}: no {SCALING_SWEEP} sweep run; every run drawn")
         rows, used = [], []
         for run in runs:
-            n, val = train_samples(run), run.metrics.get("val") or {}
+            n, val = run.train_samples, run.metrics.get("val") or {}
             if n is None:
                 notes.append(f"{run.label()}: training-sample count unknown (config.yaml)")
                 continue

@@ -6,7 +6,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from home_lab.reporting.calibration_section import calibration_lines
-from home_lab.reporting.cells import evaluations, pick_runs, run_metrics
+from home_lab.reporting.cells import evaluations, pick_runs, run_metrics, sampler_order
 from home_lab.reporting.claims import expectations, pct
 from home_lab.reporting.collect import RunRecord
 from home_lab.reporting.figures import Figure
@@ -33,7 +33,7 @@ def oracle_section(records: Sequence[RunRecord]) -> list[str]:
     ]
     oracle = ev.metrics["oracle"]
     samplers = ev.metrics.get("samplers") or {}
-    for label in sorted(samplers, key=_sampler_order):
+    for label in sorted(samplers, key=sampler_order):
         ours = samplers[label]
         theirs = oracle.get(label) or {}
         cells = [f"{format_value(k, ours.get(k))} / {format_value(k, theirs.get(k))}"
@@ -49,11 +49,6 @@ def oracle_section(records: Sequence[RunRecord]) -> list[str]:
     return lines
 
 
-def _sampler_order(label: str) -> tuple[int, str]:
-    order = {"nms": 0, "kmeans": 1, "mr": 2, "regression": 3}
-    return (order.get(label, 4), label)
-
-
 def diagnostics(records: Sequence[RunRecord]) -> list[str]:
     """Numbers that tell noise, model and data apart when a claim does not show."""
     runs = pick_runs(records, "heatmap", HEATMAP_SWEEPS)
@@ -66,7 +61,8 @@ def diagnostics(records: Sequence[RunRecord]) -> list[str]:
     lines = [f"From `{evs[0].label()}/metrics.json`:", ""]
     if n and "MR_6" in mr:
         p = float(mr["MR_6"])
-        se = (p * (1 - p) / n) ** 0.5
+        recorded = (mr.get("se") or {}).get("MR_6")  # the evaluation's own; older runs: binomial
+        se = float(recorded) if recorded is not None else (p * (1 - p) / n) ** 0.5
         lines.append(
             f"- Sampling noise: {n} scenes, so MR_6 = {pct(p)} has a standard error of "
             f"{100 * se:.1f} points; differences between samplers under about "

@@ -15,7 +15,7 @@ from report_runs import write_eval_run, write_train_run
 
 from home_lab.reporting import curves as figs
 from home_lab.reporting.build import build_report
-from home_lab.reporting.collect import RunRecord, collect_runs
+from home_lab.reporting.collect import collect_runs, read_run
 
 METRICS = ("MR_1", "MR_6", "minFDE_6")
 EPOCHS = 3
@@ -136,12 +136,11 @@ def test_data_scaling_points_are_the_runs_values(tmp_path: Path) -> None:
 
 def test_sample_count_falls_back_to_the_world_size(tmp_path: Path) -> None:
     run = write_train_run(tmp_path / "a", "heatmap", None, 0, _val(np.random.default_rng(2)))
-    rec = RunRecord(path=run, kind="train", status="ok")
-    assert figs.train_samples(rec) is None  # neither key: unknown
+    assert read_run(run).train_samples is None  # neither key: unknown
     _set_config(run, max_train_samples=None, source={"n_train": 800})
-    assert figs.train_samples(rec) == 800
+    assert read_run(run).train_samples == 800
     _set_config(run, max_train_samples=2000)
-    assert figs.train_samples(rec) == 2000
+    assert read_run(run).train_samples == 2000
 
 
 def test_missing_pieces_are_notes_not_crashes(runs: dict[str, Any], tmp_path: Path) -> None:

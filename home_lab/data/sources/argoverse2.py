@@ -24,21 +24,7 @@ from home_lab.data.sources.argoverse2_map import LANE_TYPES, Argoverse2Map
 from home_lab.types import AV2_HISTORY_STEPS, AgentType, Scene
 
 SPLITS: Final = ("train", "val", "test")
-COLUMNS: Final = (
-    "track_id",
-    "object_type",
-    "timestep",
-    "position_x",
-    "position_y",
-    "heading",
-    "focal_track_id",
-    "city",
-    "scenario_id",
-    "start_timestamp",
-    "end_timestamp",
-    "num_timestamps",
-)
-_FLOAT_COLUMNS: Final = ("position_x", "position_y", "heading", "start_timestamp", "end_timestamp")
+#: Columns that hold one value for the whole scenario.
 _CONSTANT_COLUMNS: Final = (
     "focal_track_id",
     "city",
@@ -47,6 +33,15 @@ _CONSTANT_COLUMNS: Final = (
     "end_timestamp",
     "num_timestamps",
 )
+COLUMNS: Final = (
+    "track_id",
+    "object_type",
+    "timestep",
+    "position_x",
+    "position_y",
+    "heading",
+) + _CONSTANT_COLUMNS
+_FLOAT_COLUMNS: Final = ("position_x", "position_y", "heading", "start_timestamp", "end_timestamp")
 #: The track id Argoverse 2 gives the autonomous vehicle.
 AV_TRACK_ID: Final = "AV"
 #: Argoverse 2 object types -> :class:`AgentType` (the focal track becomes TARGET).
