@@ -23,6 +23,7 @@ split: val                    # train | val | test
 device: auto                  # auto (cuda if available) | cpu | cuda
 limit_batches: null           # evaluate only the first N batches
 oracle: auto                  # auto: the synthetic world's <split folder>/oracle.h5 (val, test) | null | a path
+                              # (with observable.h5 beside it, the observable reference too)
 save_predictions: false       # write predictions.npz (every label's endpoints, trajectories, probabilities)
 calibration_from: null        # a val evaluation run dir: apply its calibration_fit powers (metrics.json
                               # samplers.<label>.calibrated, calibration_after); every run writes its own fit

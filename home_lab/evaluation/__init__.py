@@ -3,7 +3,8 @@
 ``python -m home_lab.evaluate ckpt_path=... sampler=all`` writes ``metrics.json`` (the
 contract shared with the reports, ``kind: evaluation``) with, per sampler label, the K = 1
 and K = 6 metrics, p-minADE / p-minFDE / brier-minFDE at K = 6, and ``MR_k`` / ``minFDE_k``
-for k = 1..10; the oracle's numbers on the synthetic world; the calibration table and the
+for k = 1..10; on the synthetic world, the same for its oracle (``oracle``) and its observable
+reference (``observable``, :mod:`home_lab.synth.oracle`); the calibration table and the
 endpoint NLL. See :mod:`home_lab.evaluation.runner` for what is computed and
 :meth:`home_lab.samplers.Sampler.sample_sets` for how the two K of each sampler are obtained.
 """

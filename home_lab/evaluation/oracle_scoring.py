@@ -234,22 +234,23 @@ def sampler_metrics(
     return {k: float(np.mean(v)) for k, v in res.items()}
 
 
-def multimodality_report(split_dir: Path) -> dict[str, float]:
-    """Oracle metrics of a generated split folder (``<out>/val``) with an ``oracle.h5``.
+def multimodality_report(split_dir: Path, reference: str = "oracle") -> dict[str, float]:
+    """Metrics of a reference (``oracle`` or ``observable``) of a generated split folder
+    (``<out>/val``) with its ``<reference>.h5``.
 
     Greedy-cover scores and modality (:func:`oracle_metrics`) plus the project's MR sampler
-    on the oracle heatmap (:func:`sampler_metrics`).
+    on the reference's heatmap (:func:`sampler_metrics`).
     """
     from home_lab.synth.oracle import load_oracle
 
     split_dir = Path(split_dir)
-    oracle = load_oracle(split_dir / "oracle.h5")
+    oracle = load_oracle(split_dir / f"{reference}.h5")
     tracks = read_target_tracks(split_dir / "data")
     futures = {k: v[AV1_HISTORY_STEPS:] for k, v in tracks.items()}
     return {**oracle_metrics(oracle, futures), **sampler_metrics(oracle, tracks)}
 
 
-def format_report(metrics: dict[str, float]) -> str:
+def format_report(metrics: dict[str, float], reference: str = "oracle") -> str:
     """A small text table of :func:`oracle_metrics` output."""
     rows = [f"{k:>18s}  {v:8.3f}" for k, v in metrics.items()]
-    return "oracle report\n" + "\n".join(rows)
+    return f"{reference} report\n" + "\n".join(rows)

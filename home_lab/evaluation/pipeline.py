@@ -54,20 +54,25 @@ def _train_config(cfg: DictConfig, overrides: list[str]) -> Path | None:
     return train_run_of(ckpt)
 
 
-def _oracle(cfg: DictConfig, grid: Grid | None, source: Any) -> OracleForecaster | None:
-    """The oracle of ``cfg.oracle``: auto = the source's own for this split (the synthetic
-    world's ``oracle.h5``), null = none, or a path."""
+def _references(cfg: DictConfig, grid: Grid | None, source: Any) -> dict[str, OracleForecaster]:
+    """The references scored beside the model: the oracle of ``cfg.oracle`` (auto = the
+    source's own for this split, the synthetic world's ``oracle.h5``; null = none; or a path),
+    and the observable reference ``observable.h5`` beside it where there is one."""
     choice = cfg.get("oracle", "auto")
     if choice is None or grid is None:
-        return None
+        return {}
     if choice == "auto":
         find = getattr(source, "oracle_path", None)  # only the synthetic world has an oracle
         path = None if find is None else find(cfg.split)
         if path is None or not path.is_file():
-            return None
+            return {}
     else:
         path = Path(choice)
-    return OracleForecaster(load_oracle(path), grid)
+    refs = {"oracle": OracleForecaster(load_oracle(path), grid)}
+    observable = path.with_name("observable.h5")
+    if observable.is_file():
+        refs["observable"] = OracleForecaster(load_oracle(observable), grid)
+    return refs
 
 
 def _device(choice: str) -> torch.device:
@@ -159,7 +164,8 @@ def evaluate(cfg: DictConfig, overrides: list[str]) -> dict[str, Any]:
         module, completion, sampler, ks=list(ev_cfg.ks), k_max=ev_cfg.k_max,
         probability_radius_m=ev_cfg.probability_radius_m,
         calibration_label=ev_cfg.calibration_label, calibration_bins=ev_cfg.calibration_bins,
-        oracle=_oracle(cfg, module.forecaster.heatmap_grid, datamodule.source), keep=keep,
+        references=_references(cfg, module.forecaster.heatmap_grid, datamodule.source),
+        keep=keep,
         exact_curve=bool(ev_cfg.get("exact_curve", False)),
         calibration_binning=str(ev_cfg.get("calibration_binning", "quantile")),
         calibration_fit=fitted, calibration_source=str(source),
@@ -203,7 +209,8 @@ def metrics_json(
         "completion_pinned": completion.pin_endpoint,
         "sampler_config": OmegaConf.to_container(cfg.sampler, resolve=True),
         "samplers": result.samplers,
-        "oracle": result.oracle,
+        "oracle": result.references.get("oracle"),
+        "observable": result.references.get("observable"),
         "calibration": result.calibration,
         "nll": result.nll,
         "heatmap_mass": result.heatmap_mass,

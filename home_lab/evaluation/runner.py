@@ -11,8 +11,9 @@ the power calibration of every label's K probabilities (and of the expected miss
 the fit of a val evaluation, scores the calibrated probabilities
 (:mod:`home_lab.evaluation.calibration_map`). A
 regression head has one label, ``regression`` (its modes ranked by probability), the
-constant-velocity baseline one label, ``constant_velocity``. With an oracle (synthetic
-world) the same samplers run on the oracle's heatmaps of the same samples.
+constant-velocity baseline one label, ``constant_velocity``. With references (the synthetic
+world's oracle and observable reference) the same samplers run on their heatmaps of the same
+samples.
 """
 
 from __future__ import annotations
@@ -55,7 +56,7 @@ class EvalResult:
     """What :meth:`Evaluator.run` returns (plain values, see ``metrics.json``)."""
 
     samplers: dict[str, dict[str, object]]
-    oracle: dict[str, dict[str, object]] | None
+    references: dict[str, dict[str, dict[str, object]]]
     calibration: dict[str, object] | None
     nll: float | None
     num_samples: int
@@ -72,7 +73,7 @@ class Evaluator:
     Args:
         module: the trained HomeLitModule (eval mode is set here).
         completion: endpoints -> trajectories.
-        sampler: the sampler(s) for heatmap heads and the oracle (e.g. AllSamplers).
+        sampler: the sampler(s) for heatmap heads and the references (e.g. AllSamplers).
         ks: K of the headline metrics.
         k_max: largest k of the MR_k curve.
         probability_radius_m: disk radius of the trajectory probabilities (paper: 2 m).
@@ -82,7 +83,8 @@ class Evaluator:
         calibration_fit: the ``calibration_fit`` of a val evaluation to apply (its powers),
             or None; every label with K >= 2 must be in it.
         calibration_source: where ``calibration_fit`` came from (named in errors).
-        oracle: the oracle forecaster (synthetic world), or None.
+        references: name -> reference forecaster (the synthetic world's ``oracle`` and
+            ``observable``), scored with the same samplers on the same samples.
         keep: labels whose predictions are kept (for submissions / inspection); "*" = all.
         exact_curve: see :meth:`~home_lab.samplers.Sampler.sample_sets`.
     """
@@ -97,7 +99,7 @@ class Evaluator:
         probability_radius_m: float = 2.0,
         calibration_label: str = "mr",
         calibration_bins: int = 10,
-        oracle: OracleForecaster | None = None,
+        references: Mapping[str, OracleForecaster] | None = None,
         keep: Sequence[str] = (),
         exact_curve: bool = False,
         calibration_binning: str = "quantile",
@@ -112,8 +114,10 @@ class Evaluator:
         self.k = max(ks)
         self.ks, self.k_max, self.radius_m = tuple(ks), k_max, probability_radius_m
         self.calibration_label, self.bins = calibration_label, calibration_bins
-        self.oracle, self.keep, self.exact_curve = oracle, tuple(keep), exact_curve
-        self.scores, self.oracle_scores = Scores(), Scores()
+        self.references = dict(references or {})
+        self.keep, self.exact_curve = tuple(keep), exact_curve
+        self.scores = Scores()
+        self.reference_scores = {name: Scores() for name in self.references}
         self.expected: list[np.ndarray] = []
         self.observed: list[np.ndarray] = []
         self.nll: list[np.ndarray] = []
@@ -152,13 +156,15 @@ class Evaluator:
         fc = self.module.forecasts(batch, self.k, self.k_max, self.exact_curve)
         return self._complete(fc, batch.history[:, 0]), fc.heatmap
 
-    def oracle_forecasts(self, batch: Batch) -> tuple[torch.Tensor, dict[str, Forecast]]:
-        """(B,) bool known samples and the oracle's {label: Forecast} on them."""
-        assert self.oracle is not None and self.sampler is not None
-        known, local = self.oracle.local_futures(batch)
+    def reference_forecasts(
+        self, reference: OracleForecaster, batch: Batch
+    ) -> tuple[torch.Tensor, dict[str, Forecast]]:
+        """(B,) bool known samples and the reference's {label: Forecast} on them."""
+        assert self.sampler is not None
+        known, local = reference.local_futures(batch)
         if not known.any():
             return known, {}
-        heat = self.oracle.heatmaps(local)
+        heat = reference.heatmaps(local)
         sets = self.sampler.sample_sets(heat, self.k, self.k_max, self.exact_curve)
         out = {}
         for label, picks in sets.picks.items():
@@ -235,9 +241,9 @@ class Evaluator:
             masses = heatmap_mass(heat[ok], grid, fut[ok][:, -1], cal.ends[ok])
             for name, v in masses.items():
                 self.masses.setdefault(name, []).append(v.cpu().numpy())
-        if self.oracle is not None:  # the oracle works on the host
-            known, ofc = self.oracle_forecasts(batch)
-            self._score(self.oracle_scores, ofc, ok.cpu()[known], fut.cpu()[known])
+        for name, reference in self.references.items():  # references work on the host
+            known, rfc = self.reference_forecasts(reference, batch)
+            self._score(self.reference_scores[name], rfc, ok.cpu()[known], fut.cpu()[known])
 
     def run(self, batches: Iterable[Batch]) -> EvalResult:
         """Evaluate every batch; returns the summary."""
@@ -250,10 +256,10 @@ class Evaluator:
         samplers = self.scores.summary()
         for label, entry in self.power_cal.calibrated().items():
             samplers[label]["calibrated"] = entry
-        oracle = self.oracle_scores.summary() if self.oracle is not None else None
+        references = {name: sc.summary() for name, sc in self.reference_scores.items()}
         return EvalResult(
             samplers=samplers,
-            oracle=oracle or None,
+            references={name: r for name, r in references.items() if r},
             calibration=cal,
             nll=float(np.concatenate(self.nll).mean()) if self.nll else None,
             num_samples=n,

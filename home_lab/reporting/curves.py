@@ -110,18 +110,21 @@ def curve_runs(records: Sequence[RunRecord], model: str) -> list[RunRecord]:
 
 
 def reference_lines(records: Sequence[RunRecord]) -> tuple[dict[str, dict[str, float]], list[str]]:
-    """The horizontal lines: ``oracle`` (``oracle["mr"]`` of the first evaluation on the
-    synthetic world that has it, val split preferred) and ``constant velocity`` (the mean val
-    metrics of the ``constant_velocity`` training runs); the notes say which are missing."""
+    """The horizontal lines: ``oracle`` and ``observable`` (their ``mr`` numbers in the first
+    evaluation on the synthetic world that has the oracle, val split preferred) and
+    ``constant velocity`` (the mean val metrics of the ``constant_velocity`` training runs);
+    the notes say which are missing."""
     refs: dict[str, dict[str, float]] = {}
     notes: list[str] = []
     evs = [r for r in records if r.kind == "evaluation" and r.ok and r.data == "synth"]
     evs = [e for e in evs if isinstance((e.metrics.get("oracle") or {}).get("mr"), dict)]
     evs.sort(key=lambda e: e.metrics.get("split") != "val")
     if evs:
-        mr = evs[0].metrics["oracle"]["mr"]
         split = evs[0].metrics.get("split", "?")
-        refs[f"oracle ({split})"] = {m: float(mr[m]) for m in CURVE_METRICS if m in mr}
+        for name in ("oracle", "observable"):
+            mr = (evs[0].metrics.get(name) or {}).get("mr")
+            if isinstance(mr, dict):
+                refs[f"{name} ({split})"] = {m: float(mr[m]) for m in CURVE_METRICS if m in mr}
     else:
         notes.append(
             "no oracle: no evaluation on the synthetic world (python -m home_lab.evaluate)"
@@ -194,7 +197,7 @@ def _draw_metric(ax: plt.Axes, metric: str, curves: Sequence[Curve], refs: dict)
         if len(c.runs) > 1:
             ax.fill_between(c.x, scale * c.low[metric], scale * c.high[metric], color=colour,
                             alpha=0.2, lw=0)  # fmt: skip
-    for (name, values), style in zip(refs.items(), ("--", ":"), strict=False):
+    for (name, values), style in zip(refs.items(), ("--", "-.", ":"), strict=False):
         if metric in values:
             ax.axhline(scale * values[metric], ls=style, color="k", lw=1, label=name)
     unit = "(%)" if scale == 100.0 else "(m)"
@@ -264,7 +267,7 @@ def data_scaling_figure(records: Sequence[RunRecord], out: Path) -> Figure:
         why = "; ".join(notes) or f"no heatmap or regression training run ({SCALING_SWEEP} sweep)"
         return Figure("data_scaling", None, why)
     refs, ref_notes = reference_lines(records)
-    refs = {k: v for k, v in refs.items() if k.startswith("oracle")}
+    refs = {k: v for k, v in refs.items() if k.startswith(("oracle", "observable"))}
     notes += [n for n in ref_notes if n.startswith("no oracle")]
     path = out / "fig_data_scaling.png"
     return _curve_figure("data_scaling", curves, refs, "training samples", True, path, notes)

@@ -24,20 +24,21 @@ def oracle_section(records: Sequence[RunRecord]) -> list[str]:
         return ["No evaluation with oracle numbers (synthetic world, `python -m home_lab.evaluate"
                 " ... sampler=all`) was found."]  # fmt: skip
     ev = evs[0]
+    refs = [r for r in ("observable", "oracle") if ev.metrics.get(r)]
+    head = " / ".join(["model", *refs])
     lines = [
-        f"From `{ev.label()}/metrics.json` (model = HOME-lab heatmap model, oracle = the same "
-        "sampler on the oracle's heatmap of re-simulated futures).",
+        f"From `{ev.label()}/metrics.json` (model = HOME-lab heatmap model; the same sampler on "
+        "the heatmap of re-simulated futures: oracle = from the full simulator state, "
+        "observable = with what the present state does not show (driver parameters, intended "
+        "speeds, routes, grants) redrawn per rollout).",
         "",
-        "| sampler | " + " | ".join(f"{k} model / oracle" for k in ORACLE_KEYS) + " |",
+        "| sampler | " + " | ".join(f"{k} {head}" for k in ORACLE_KEYS) + " |",
         "|---" + "|---:" * len(ORACLE_KEYS) + "|",
     ]
-    oracle = ev.metrics["oracle"]
     samplers = ev.metrics.get("samplers") or {}
     for label in sorted(samplers, key=sampler_order):
-        ours = samplers[label]
-        theirs = oracle.get(label) or {}
-        cells = [f"{format_value(k, ours.get(k))} / {format_value(k, theirs.get(k))}"
-                 for k in ORACLE_KEYS]  # fmt: skip
+        rows = [samplers[label]] + [ev.metrics[r].get(label) or {} for r in refs]
+        cells = [" / ".join(format_value(k, row.get(k)) for row in rows) for k in ORACLE_KEYS]
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
     for cv in pick_runs(records, "constant_velocity", ()):
         base, _ = run_metrics(cv, "mr")
@@ -47,6 +48,33 @@ def oracle_section(records: Sequence[RunRecord]) -> list[str]:
     if ev.metrics.get("nll") is not None:
         lines += ["", f"Endpoint NLL under the model's heatmap: {ev.metrics['nll']:.3f} nats."]
     return lines
+
+
+def gap_lines(model: dict, oracle: dict, observable: dict) -> list[str]:
+    """The model's distance to the oracle (MR_1 in points, minFDE_6 as a ratio), split into
+    the world's share (observable reference - oracle) and the model's (model - observable)."""
+    keys = ("MR_1", "MR_6", "minFDE_6")
+    if not all(k in model and k in oracle for k in keys):
+        return []
+    d_mr1 = 100 * (float(model["MR_1"]) - float(oracle["MR_1"]))
+    ratio = float(model["minFDE_6"]) / max(float(oracle["minFDE_6"]), 1e-9)
+    out = [
+        f"- Model against oracle: MR_1 {pct(model['MR_1'])} vs {pct(oracle['MR_1'])} "
+        f"({d_mr1:+.1f} points; goal within 15), minFDE_6 {float(model['minFDE_6']):.2f} m vs "
+        f"{float(oracle['minFDE_6']):.2f} m ({ratio:.2f}x; goal within 1.5x), MR_6 "
+        f"{pct(model['MR_6'])} vs {pct(oracle['MR_6'])}."
+    ]
+    if all(k in observable for k in keys):
+        world = 100 * (float(observable["MR_1"]) - float(oracle["MR_1"]))
+        out.append(
+            f"- Whose gap: the observable reference (the world's rules, the present state, the "
+            f"hidden state redrawn) has MR_1 {pct(observable['MR_1'])}, minFDE_6 "
+            f"{float(observable['minFDE_6']):.2f} m, MR_6 {pct(observable['MR_6'])}. Of the "
+            f"{d_mr1:+.1f} MR_1 points, {world:+.1f} are what the present state does not show "
+            f"(the world's) and {d_mr1 - world:+.1f} the model's (a model that reads the drivers "
+            "from their history can go below the observable reference)."
+        )
+    return out
 
 
 def diagnostics(records: Sequence[RunRecord]) -> list[str]:
@@ -70,6 +98,7 @@ def diagnostics(records: Sequence[RunRecord]) -> list[str]:
             "conservative)."
         )
     oracle = (m.get("oracle") or {}).get("mr") or {}
+    observable = (m.get("observable") or {}).get("mr") or {}
     if "MR_1" in oracle and "MR_6" in oracle and "MR_6" in mr:
         lines.append(
             f"- Multimodality of the world: the oracle (MR sampler on the re-simulated "
@@ -78,10 +107,7 @@ def diagnostics(records: Sequence[RunRecord]) -> list[str]:
             "small oracle MR_1 means one endpoint covers most futures: the world is not very "
             "multimodal, which leaves the K = 6 samplers little to win over each other."
         )
-        lines.append(
-            f"- Model against oracle: MR_6 {pct(mr['MR_6'])} vs {pct(oracle['MR_6'])}: the "
-            "gap is what the model (size, training length) leaves on the table."
-        )
+        lines += gap_lines(mr, oracle, observable)
     mass = m.get("heatmap_mass")
     if mass:
         share = {

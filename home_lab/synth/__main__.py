@@ -13,6 +13,7 @@ from omegaconf import DictConfig
 from home_lab.config import CONFIG_DIR
 from home_lab.evaluation.oracle_scoring import format_report, multimodality_report
 from home_lab.synth.generate import generate
+from home_lab.synth.oracle import REFERENCES
 
 
 @hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="synth")
@@ -33,7 +34,8 @@ def main(cfg: DictConfig) -> None:
     )
     print(f"wrote {counts} to {out}")
     if cfg.report and cfg.oracle_rollouts > 0 and "val" in cfg.oracle_splits and counts["val"]:
-        print(format_report(multimodality_report(out / "val")))
+        for ref in REFERENCES:
+            print(format_report(multimodality_report(out / "val", ref), ref))
 
 
 if __name__ == "__main__":

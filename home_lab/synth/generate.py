@@ -7,6 +7,7 @@ Output under ``out``::
     val/data/<id>.csv          50-step sequences
     test_obs/data/<id>.csv     20-step sequences (no future), or 50 with ``test_futures``
     <split>/oracle.h5          oracle futures (see :mod:`home_lab.synth.oracle`), if requested
+    <split>/observable.h5      the observable reference's futures, with the oracle
     <split>/synth_meta.csv     seq_id, city, target_off_lane, attempt per sequence
 
 Sequences are processed in fixed chunks of :data:`CHUNK` (:data:`ORACLE_CHUNK` with the
@@ -29,10 +30,10 @@ import numpy as np
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
 from home_lab.io import atomic_path
-from home_lab.synth.oracle import OracleWriter, rollouts
+from home_lab.synth.oracle import REFERENCES, OracleWriter, rollouts
 from home_lab.synth.sequences import NUM_STEPS, simulate_batch, write_csv
 from home_lab.synth.traffic import warm_up
-from home_lab.synth.world import SPLIT_DIRS, SynthWorld, build_world, oracle_rng
+from home_lab.synth.world import SPLIT_DIRS, SynthWorld, build_world, observable_rng, oracle_rng
 from home_lab.types import AV1_HISTORY_STEPS
 
 #: Small enough that the chunks spread evenly over the workers (the output does not depend on
@@ -50,11 +51,12 @@ class ChunkResult:
 
     Attributes:
         meta: one CSV row (without newline) per sequence.
-        oracle: (seq_id, city, origin (2,), futures (R, 30, 2)) per sequence, if requested.
+        references: per reference (:data:`~home_lab.synth.oracle.REFERENCES`), (seq_id, city,
+            origin (2,), futures (R, 30, 2)) per sequence, if requested.
     """
 
     meta: list[str]
-    oracle: list[tuple[str, str, np.ndarray, np.ndarray]]
+    references: dict[str, list[tuple[str, str, np.ndarray, np.ndarray]]]
 
 
 def _get_world(seed: int) -> SynthWorld:
@@ -78,21 +80,23 @@ def run_chunk(
     world = _get_world(seed)
     records = simulate_batch(world, split, indices)
     steps = AV1_HISTORY_STEPS if split == "test" and not test_futures else NUM_STEPS
-    meta, oracle = [], []
+    meta: list[str] = []
+    refs: dict[str, list[tuple[str, str, np.ndarray, np.ndarray]]] = {r: [] for r in REFERENCES}
     for rec in records:
         write_csv(rec, folder, steps)
         meta.append(f"{rec.seq_id},{rec.city_name},{rec.target_off_lane},{rec.attempt}")
         if oracle_rollouts > 0:
-            futures = rollouts(
-                world.table,
-                rec.snapshot,
-                int(rec.slots[1]),
-                oracle_rng(seed, split, rec.index),
-                oracle_rollouts,
-            )
             origin = rec.clean[1, AV1_HISTORY_STEPS - 1]
-            oracle.append((rec.seq_id, rec.city_name, origin, futures))
-    return ChunkResult(meta, oracle)
+            for name, rng in (
+                ("oracle", oracle_rng(seed, split, rec.index)),
+                ("observable", observable_rng(seed, split, rec.index)),
+            ):
+                futures = rollouts(
+                    world.table, rec.snapshot, int(rec.slots[1]), rng, oracle_rollouts,
+                    observable=name == "observable",
+                )  # fmt: skip
+                refs[name].append((rec.seq_id, rec.city_name, origin, futures))
+    return ChunkResult(meta, refs if oracle_rollouts > 0 else {})
 
 
 def _star(args: tuple[int, str, list[int], Path, int, bool]) -> ChunkResult:
@@ -184,7 +188,8 @@ def _write_split(
     advance: Callable[[int], object],
     test_futures: bool = False,
 ) -> None:
-    """Write one split: CSVs (by the workers), then oracle.h5 and synth_meta.csv (streamed)."""
+    """Write one split: CSVs (by the workers), then oracle.h5, observable.h5 and synth_meta.csv
+    (streamed)."""
     folder = out / SPLIT_DIRS[split]
     folder.mkdir(parents=True, exist_ok=True)
     split_root = folder.parent
@@ -193,24 +198,27 @@ def _write_split(
         (seed, split, list(range(i, min(i + chunk, n))), folder, rollouts_r, test_futures)
         for i in range(0, n, chunk)
     ]
-    writer: OracleWriter | None = None  # opened after the workers fork
+    writers: dict[str, OracleWriter] = {}  # opened after the workers fork
+
+    def open_writers() -> None:
+        if rollouts_r > 0 and not writers:
+            writers.update({r: OracleWriter(split_root / f"{r}.h5", seed) for r in REFERENCES})
+
     with atomic_path(split_root / "synth_meta.csv") as meta_tmp:
         try:
             with meta_tmp.open("w") as meta:
                 meta.write("seq_id,city,target_off_lane,attempt\n")
                 for res in _results(tasks, workers, seed):
                     meta.writelines(row + "\n" for row in res.meta)
-                    if rollouts_r > 0:
-                        if writer is None:
-                            writer = OracleWriter(split_root / "oracle.h5", seed)
-                        for seq_id, city, origin, fut in res.oracle:
-                            writer.add(seq_id, city, origin, fut)
+                    open_writers()
+                    for name, rows in res.references.items():
+                        for seq_id, city, origin, fut in rows:
+                            writers[name].add(seq_id, city, origin, fut)
                     advance(len(res.meta))
-            if rollouts_r > 0 and writer is None:  # an empty split still gets its (empty) file
-                writer = OracleWriter(split_root / "oracle.h5", seed)
-            if writer is not None:
-                writer.close()
+            open_writers()  # an empty split still gets its (empty) files
+            for w in writers.values():
+                w.close()
         except BaseException:
-            if writer is not None:
-                writer.abort()
+            for w in writers.values():
+                w.abort()
             raise

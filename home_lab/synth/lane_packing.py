@@ -14,7 +14,7 @@ from home_lab.types import TurnDirection
 #: Lateral acceleration allowed in curves, m/s^2 (sets each lane's curve speed).
 LATERAL_ACCEL: Final = 3.0
 #: Relative weight of going straight vs turning when choosing a successor.
-STRAIGHT_WEIGHT: Final = 2.0
+STRAIGHT_WEIGHT: Final = 1.0
 
 
 def _curve_speed(points: np.ndarray) -> float:

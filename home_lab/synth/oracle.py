@@ -11,6 +11,17 @@ must also stay observed (on the map, within sensor range of the AV) until the en
 window, which its realised future decides; rollouts are not filtered that way. Targets
 rarely leave the range within 3 s, so the bound is tight up to that conditioning.
 
+The observable reference (``observable=True``, stored as ``<split>/observable.h5``) rolls
+out the same way from what a forecaster can see at the last observed step: every vehicle's
+lane, position, speed, lateral motion, pull-over manoeuvre and whether it has stopped at its
+stop line. What is hidden is redrawn per rollout from the world's own priors: every driver's
+parameters (usual and current desired speed, headway, acceleration, braking, jam distance,
+lane-change and pull-over rates), route decisions already taken but not yet visible, and
+junction grants (re-derived by the junction rules from the positions). It is the best a
+forecaster could do that knows the world's rules but reads nothing from the history beyond
+the present state: between it and the oracle lies what the world hides; a model can beat it
+only by reading the drivers from their 2 s of history.
+
 Storage (``<split>/oracle.h5``, written by :class:`OracleWriter`): one group per sequence id,
 holding ``future`` (R, 30, 2) float16 metres relative to the group attribute ``origin``
 (the target's city position at the last observed step, float64), and attributes ``city`` and
@@ -28,11 +39,28 @@ import numpy as np
 
 from home_lab.io import atomic_path
 from home_lab.synth.lane_table import LaneTable
-from home_lab.synth.state import SimState, draw_tape
-from home_lab.synth.traffic import run
+from home_lab.synth.spawn import driver_params
+from home_lab.synth.state import UNDECIDED, SimState, draw_tape
+from home_lab.synth.traffic import SPEED_HIGH, SPEED_LOW, run
 from home_lab.types import AV1_FUTURE_STEPS
 
 ORACLE_FORMAT: Final = "home_lab.synth.oracle/1"
+#: The references a synthetic split can have, by file stem: the oracle (full simulator state)
+#: and the observable reference (hidden state redrawn).
+REFERENCES: Final = ("oracle", "observable")
+
+
+def redraw_hidden(st: SimState, tab: LaneTable, rng: np.random.Generator) -> None:
+    """Replace, in place, what no forecaster observes in the (R, V) state ``st`` by draws
+    from the world's priors (see the module docstring): driver parameters, current desired
+    speeds, route decisions not yet taken in view, and junction grants."""
+    r, v = st.shape
+    params = driver_params(rng, r * v, tab.highway[st.lane.ravel()])
+    for name, val in params.items():
+        getattr(st, name)[...] = val.reshape(r, v)
+    st.v0[...] = st.v0_base * rng.uniform(SPEED_LOW, SPEED_HIGH, (r, v))
+    st.next[...] = UNDECIDED  # re-decided by the route rule (at once where already due)
+    st.granted[...] = False  # re-granted by the junction rule from the positions
 
 
 def rollouts(
@@ -42,6 +70,7 @@ def rollouts(
     rng: np.random.Generator,
     num_rollouts: int,
     num_steps: int = AV1_FUTURE_STEPS,
+    observable: bool = False,
 ) -> np.ndarray:
     """Re-simulate a world ``num_rollouts`` times from ``snapshot``.
 
@@ -52,6 +81,8 @@ def rollouts(
         rng: source of the fresh random choices.
         num_rollouts: R.
         num_steps: future steps T_f.
+        observable: the observable reference: redraw the hidden state of every rollout
+            (:func:`redraw_hidden`) before rolling out.
 
     Returns:
         (R, T_f, 2) float64 city positions of the target after each future step.
@@ -64,6 +95,8 @@ def rollouts(
         num_rollouts
     )
     t = int(np.flatnonzero(live == target_slot)[0])
+    if observable:
+        redraw_hidden(st, tab, rng)
     rec = run(st, tab, draw_tape(rng, (num_steps, num_rollouts, len(live))))
     xy, _ = tab.pose(*(rec[k][1:, :, t].T for k in ("lane", "s", "d")))
     return xy

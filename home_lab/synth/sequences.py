@@ -36,9 +36,9 @@ OBS_NOISE_M: Final = 0.02
 MAX_ATTEMPTS: Final = 64
 #: Probability of discarding a world whose target has no route decision within reach that it
 #: is free to go on to (judged from the state at the last observed step, not from the future).
-REJECT_PLAIN: Final = 0.5
+REJECT_PLAIN: Final = 0.9
 #: Attempts that may be discarded that way (later ones only need a valid target).
-REJECT_ATTEMPTS: Final = 4
+REJECT_ATTEMPTS: Final = 12
 AV_TRACK_ID: Final = "00000000-0000-0000-0000-000000000000"
 
 
@@ -119,7 +119,7 @@ def _pick(
     t19 = AV1_HISTORY_STEPS - 1
     lane, s, v = snap.lane[w], snap.s[w], snap.v[w]
     to_fork = tab.fork_ahead_m[lane] - s
-    soon = (to_fork < 1.5 * v + 5.0) & (snap.next[w] < 0) & (v > 3.0)  # decides in the future
+    soon = (to_fork < 2.0 * v + 5.0) & (snap.next[w] < 0) & (v > 3.0)  # decides in the future
     free = snap.granted[w] | (tab.end_junction[lane] < 0)  # not held at a junction now
     fork = to_fork < 3.0 * v + 15.0
     interesting = soon & free

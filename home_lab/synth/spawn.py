@@ -24,7 +24,8 @@ FORK_CENTRE_SHARE: Final = 0.8
 SPAWN_MIN_DIST_M: Final = 9.0
 
 
-def _driver_params(rng: np.random.Generator, n: int, highway: np.ndarray) -> dict[str, np.ndarray]:
+def driver_params(rng: np.random.Generator, n: int, highway: np.ndarray) -> dict[str, np.ndarray]:
+    """The parameters of ``n`` new drivers (the prior), on highway lanes or not, (n,) each."""
     v0 = rng.uniform(8.0, 15.0, n) * np.where(highway, 1.7, 1.0)
     return {
         "v0_base": v0,
@@ -67,7 +68,7 @@ def spawn_world(
     k = np.empty(max_vehicles, np.int64)
     k = k[: _spread(xy, order, d_centre, k)]
     n = len(k)
-    params = _driver_params(rng, n, tab.highway[cl[k]])
+    params = driver_params(rng, n, tab.highway[cl[k]])
     st.active[0, :n] = True
     st.lane[0, :n] = cl[k]
     st.s[0, :n] = cs[k]

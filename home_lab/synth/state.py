@@ -25,6 +25,7 @@ TAPE_KINDS: Final = (
     "speed_value",  # new desired speed
     "off_trigger",  # pull over / park starts
     "off_kind",  # pull over (stay on the shoulder) or park (leave the road)
+    "go",  # a driver free to enter the junction ahead goes now (or hesitates a step more)
 )
 N_TAPE: Final = len(TAPE_KINDS)
 TAPE = {name: i for i, name in enumerate(TAPE_KINDS)}

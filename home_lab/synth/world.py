@@ -87,6 +87,11 @@ def oracle_rng(seed: int, split: str, index: int) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(2, SPLITS[split], index)))
 
 
+def observable_rng(seed: int, split: str, index: int) -> np.random.Generator:
+    """Generator of the observable reference's redraws and rollouts of sequence ``index``."""
+    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(3, SPLITS[split], index)))
+
+
 def sequence_id(split: str, index: int) -> str:
     """CSV stem of sequence ``index`` (0-based) of ``split``."""
     return str(SPLITS[split] * 1_000_000 + index + 1)

@@ -23,7 +23,7 @@ LABELS = {"nms", "kmeans", "mr", *(f"fde_L{i}" for i in range(8))}
 HEADLINE = {"minADE_1", "minFDE_1", "MR_1", "minADE_6", "minFDE_6", "MR_6", "p_minADE_6",
             "p_minFDE_6", "brier_minFDE_6"}  # fmt: skip
 CONTRACT = {"kind", "checkpoint", "train_run", "model", "data", "split", "num_samples",
-            "seed", "git", "overrides", "samplers", "oracle", "calibration", "nll",
+            "seed", "git", "overrides", "samplers", "oracle", "observable", "calibration", "nll",
             "completion", "completion_pinned"}  # fmt: skip
 
 
@@ -117,8 +117,8 @@ def test_evaluate_all_samplers(trained: tuple[Path, Path]) -> None:
     )
     assert m["train_run"] == str(ckpt.parent.parent) and m["completion"] == "constant_acceleration"
     assert m["num_samples"] == 8 and m["seed"] == 0
-    assert set(m["samplers"]) == LABELS and set(m["oracle"]) == LABELS
-    for entry in [*m["samplers"].values(), *m["oracle"].values()]:
+    assert set(m["samplers"]) == LABELS and set(m["oracle"]) == set(m["observable"]) == LABELS
+    for entry in [*m["samplers"].values(), *m["oracle"].values(), *m["observable"].values()]:
         check_sampler_entry(entry)
     mass = m["heatmap_mass"]  # the heatmap as a distribution (home_lab.evaluation.heatmap_mass)
     assert mass["sampler"] == "mr"

@@ -73,6 +73,25 @@ def test_generated_oracle_matches_the_split(dataset: Path) -> None:
     m = multimodality_report(dataset / "val")
     assert 0.0 <= m["MR_6"] <= m["MR_1"] <= 1.0 and m["minFDE_6"] <= m["minFDE_1"]
     assert not (dataset / "test_obs" / "oracle.h5").exists()
+    observable = load_oracle(dataset / "val" / "observable.h5")  # same sequences, same start
+    assert observable.keys() == oracle.keys()
+    for k, fut in observable.items():
+        np.testing.assert_allclose(fut[:, 0], oracle[k][:, 0], atol=0.6)  # one step apart at most
+    assert not (dataset / "test_obs" / "observable.h5").exists()
+
+
+def test_the_world_is_ambiguous_beyond_what_the_oracle_knows(tmp_path: Path) -> None:
+    """Issue 11's harder world: the oracle's MR_1 is at least 30% (the 1,000-sequence val
+    figure is 34-36%); redrawing what the present state hides makes it worse still."""
+    out = tmp_path / "w"
+    generate(out, n_train=0, n_val=240, n_test=0, seed=5, oracle_rollouts=48, progress=False)
+    truth = read_target_futures(out / "val" / "data")
+    oracle = oracle_metrics(load_oracle(out / "val" / "oracle.h5"), truth)
+    observable = oracle_metrics(load_oracle(out / "val" / "observable.h5"), truth)
+    se = (0.3 * 0.7 / 240) ** 0.5
+    assert oracle["MR_1"] > 0.30 - 2 * se  # 240 scenes: 3 points of noise
+    assert observable["MR_1"] > oracle["MR_1"] + 0.05
+    assert observable["minFDE_6"] > oracle["minFDE_6"]
 
 
 def test_project_mr_sampler_on_the_oracle_heatmap() -> None:

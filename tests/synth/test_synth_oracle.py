@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from home_lab.evaluation.oracle_scoring import count_modes
-from home_lab.synth.oracle import OracleWriter, load_oracle, rollouts
+from home_lab.synth.oracle import OracleWriter, load_oracle, redraw_hidden, rollouts
 from home_lab.synth.state import SimState
 from home_lab.synth.world import SynthWorld
 
@@ -37,8 +37,27 @@ def test_single_possible_future_is_one_mode(world: SynthWorld) -> None:
     assert fut.shape == (128, 30, 2)
     ends = fut[:, -1]
     assert count_modes(ends) == 1
-    assert np.linalg.norm(ends - ends.mean(0), axis=1).max() < 6.0  # only speed changes
+    assert np.linalg.norm(ends - ends.mean(0), axis=1).max() < 8.0  # only speed choices
     assert np.ptp(np.linalg.norm(fut[:, 0] - fut[0, 0], axis=-1)) < 0.05  # 1st step: no choice
+
+
+def test_observable_reference_redraws_only_what_is_hidden(world: SynthWorld) -> None:
+    """Redrawing keeps what a forecaster sees and draws the rest from the spawn priors."""
+    tab = world.table
+    lane = int(np.flatnonzero(~tab.highway & (tab.inside_junction < 0))[0])
+    st = _lone(lane, 5.0, 7.0).repeat(400)
+    st.next[:] = int(tab.succ[lane, 0])
+    st.granted[:] = True
+    seen = {k: getattr(st, k).copy() for k in ("lane", "s", "d", "d_dot", "v", "mode", "stopped")}
+    redraw_hidden(st, tab, np.random.default_rng(0))
+    for k, v in seen.items():
+        np.testing.assert_array_equal(getattr(st, k), v)
+    assert (st.next == -1).all() and not st.granted.any()
+    # the city prior of spawn.driver_params: v0_base ~ U(8, 15), headway ~ U(1, 2)
+    assert 8.0 <= st.v0_base.min() and st.v0_base.max() <= 15.0
+    assert abs(st.v0_base.mean() - 11.5) < 0.4 and abs(st.headway.mean() - 1.5) < 0.06
+    ratio = st.v0 / st.v0_base  # the current speed choice, U(SPEED_LOW, SPEED_HIGH)
+    assert 0.55 <= ratio.min() and ratio.max() <= 1.35 and abs(ratio.mean() - 0.95) < 0.03
 
 
 def test_three_exit_junction_gives_three_modes(world: SynthWorld) -> None:
@@ -47,7 +66,9 @@ def test_three_exit_junction_gives_three_modes(world: SynthWorld) -> None:
     approach &= ~tab.junction_control[tab.end_junction]
     lane = int(np.flatnonzero(approach)[0])
     st = _lone(lane, tab.length[lane] - 6.0, 6.0)
-    fut = rollouts(tab, st, 0, np.random.default_rng(1), 256)
+    # over 5 s: within 3 s the drivers' speed choices spread each exit's endpoints along its
+    # path enough to chain the three exits by single linkage; 2 s later they are apart
+    fut = rollouts(tab, st, 0, np.random.default_rng(1), 256, num_steps=50)
     ends = fut[:, -1]
     assert count_modes(ends) == 3
     # the three modes are the three exits, taken with the route-choice weights

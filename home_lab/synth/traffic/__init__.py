@@ -8,8 +8,10 @@ faster than the curve speed of the current lane or than what lets it slow to the
 curve speed in time. Route choice happens when a vehicle gets within
 :data:`~home_lab.synth.interactions.DECISION_M` of its lane's end (never earlier, so the
 history does not reveal it), lane changes are spontaneous or triggered by a slow leader and
-need acceptable gaps, desired speeds change now and then, and a few drivers pull over onto
-the shoulder or park beside the road. All randomness comes from the tape row ``u`` (32-bit
+need acceptable gaps, drivers choose and change their speed (a desired speed of 55-135% of
+their usual one, through curves too, re-chosen at :data:`SPEED_CHANGE_RATE`), a driver stopped
+at a stop line goes at a random moment once free (:data:`GO_RATE`), and a few drivers pull
+over onto the shoulder or park beside the road. All randomness comes from the tape row ``u`` (32-bit
 tickets, see :func:`~home_lab.synth.state.draw_tape`).
 
 A step, for each world in turn (worlds never see each other, so a world's evolution depends
@@ -27,7 +29,8 @@ only on its own state and tape, whatever else shares the batch):
 3. junction grants: a vehicle near its stop line may enter when none of the connectors it may
    take conflicts (:attr:`~home_lab.synth.lane_table.LaneTable.conflict_s`) with one held by a
    vehicle of another approach that has not yet cleared it; ties between new requests go to
-   the one nearest its line; at stop-controlled junctions it must first (nearly) stop;
+   the one nearest its line; at stop-controlled junctions it must first (nearly) stop, and
+   then goes at the rate :data:`GO_RATE`;
 4. IDM acceleration; desired-speed changes and pull-over / parking starts;
 5. at most one lane change per world, when the gaps on the target lane chain are acceptable;
 6. lateral and longitudinal integration, and moving onto the next lane past a lane's end.
@@ -55,12 +58,15 @@ from home_lab.synth import roads as _roads
 from home_lab.synth import state as _state
 from home_lab.synth.traffic.constants import (
     DT,
+    GO_RATE,
     LAT_ACCEL,
     MAX_DECEL,
     PARK_D_M,
     PULL_DECEL,
     PULL_OVER_D_M,
     SPEED_CHANGE_RATE,
+    SPEED_HIGH,
+    SPEED_LOW,
 )
 from home_lab.synth.traffic.jit import KERNELS, stamp_caches
 from home_lab.synth.traffic.step import (
@@ -87,6 +93,7 @@ stamp_caches(KERNELS, KERNEL_SOURCES)
 
 __all__ = [
     "DT",
+    "GO_RATE",
     "KERNEL_SOURCES",
     "LAT_ACCEL",
     "MAX_DECEL",
@@ -95,6 +102,8 @@ __all__ = [
     "PULL_OVER_D_M",
     "RECORDED",
     "SPEED_CHANGE_RATE",
+    "SPEED_HIGH",
+    "SPEED_LOW",
     "KernelState",
     "KernelTable",
     "decide",

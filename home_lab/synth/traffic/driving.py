@@ -12,6 +12,8 @@ from home_lab.synth.traffic.constants import (
     PULL_DECEL,
     PULL_OVER_D_M,
     SPEED_CHANGE_RATE,
+    SPEED_HIGH,
+    SPEED_LOW,
 )
 from home_lab.synth.traffic.jit import kernel
 
@@ -34,14 +36,15 @@ def _acceleration(t, st, b, i, gap, v_lead, wait):  # type: ignore[no-untyped-de
     lane, s, v, nxt, mode = st.lane[b, i], st.s[b, i], st.v[b, i], st.next[b, i], st.mode[b, i]
     v0, a_max, b_comf, veh_len = st.v0[b, i], st.a_max[b, i], st.b_comf[b, i], st.veh_len[b, i]
     rem = t.length[lane] - s
-    r = v / min(v0, t.v_curve[lane])
+    mood = v0 / st.v0_base[b, i]  # the driver's current speed choice, also through curves
+    r = v / (min(st.v0_base[b, i], t.v_curve[lane]) * mood)
     term = _interaction(st, b, i, gap, v - v_lead)
     if wait:
         term = max(term, _interaction(st, b, i, rem - veh_len / 2 + 1.5, v))
     if mode != MODE_DRIVE:
         term = max(term, _interaction(st, b, i, st.stop_dist[b, i], v))
     acc = a_max * (1.0 - (r * r) * (r * r) - term)
-    v_next = t.v_curve[nxt] if nxt >= 0 else t.v_curve_next[lane]  # cautious before deciding
+    v_next = mood * (t.v_curve[nxt] if nxt >= 0 else t.v_curve_next[lane])  # cautious first
     need = (v * v - v_next * v_next) / (2.0 * max(rem - 2.0, 1.0))  # braking to v_next in time
     if need > 0.8 * b_comf:
         acc = min(acc, -need)
@@ -58,7 +61,7 @@ def _random_events(t, st, b, i, u):  # type: ignore[no-untyped-def]
     if not active[b, i]:
         return
     if u[_U_SPEED_TRIGGER] * TICK < SPEED_CHANGE_RATE * DT:
-        v0[b, i] = v0_base[b, i] * (0.7 + 0.6 * u[_U_SPEED_VALUE] * TICK)
+        v0[b, i] = v0_base[b, i] * (SPEED_LOW + (SPEED_HIGH - SPEED_LOW) * u[_U_SPEED_VALUE] * TICK)
     ln, vi = lane[b, i], v[b, i]
     room = t.length[ln] - s[b, i] + t.road_after_m[ln]
     ok = mode[b, i] == MODE_DRIVE and t.shoulder[ln] and not t.is_intersection[ln]
@@ -67,4 +70,4 @@ def _random_events(t, st, b, i, u):  # type: ignore[no-untyped-def]
         park = u[_U_OFF_KIND] * TICK < 0.35
         mode[b, i] = MODE_PARK if park else MODE_PULL_OVER
         d_target[b, i] = PARK_D_M if park else PULL_OVER_D_M
-        stop_dist[b, i] = vi * vi / (2 * PULL_DECEL) + 15.0
+        stop_dist[b, i] = vi * vi / (2 * PULL_DECEL) + 25.0

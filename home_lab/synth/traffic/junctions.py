@@ -5,8 +5,11 @@ from __future__ import annotations
 import numpy as np
 
 from home_lab.synth.interactions import REQUEST_M
-from home_lab.synth.state import MODE_DRIVE
+from home_lab.synth.state import MODE_DRIVE, TAPE, TICK
+from home_lab.synth.traffic.constants import DT, GO_RATE
 from home_lab.synth.traffic.jit import kernel
+
+_U_GO = TAPE["go"]
 
 
 @kernel
@@ -20,8 +23,12 @@ def _conflicts(t, conn, rear, i, j):  # type: ignore[no-untyped-def]
 
 
 @kernel
-def _junction_world(t, st, b, wait, conn, rem, req, ctrl, holds, rear, cand):  # type: ignore[no-untyped-def]
-    """Update the junction grants of world ``b``; ``wait[b]``: must hold at the line ahead."""
+def _junction_world(t, st, b, u, wait, conn, rem, req, ctrl, holds, rear, cand):  # type: ignore[no-untyped-def]
+    """Update the junction grants of world ``b``; ``wait[b]``: must hold at the line ahead.
+
+    ``u``: (V, N_TAPE) tape row of the world; at a stop-controlled junction a driver who has
+    stopped and is free to go takes its grant at the rate :data:`GO_RATE` (waiting at the line
+    otherwise), so when it moves off is a choice the history does not reveal."""
     active, lane, s, v, nxt, granted, stopped, mode, veh_len = (
         st.active, st.lane, st.s, st.v, st.next, st.granted, st.stopped, st.mode, st.veh_len
     )  # fmt: skip
@@ -63,6 +70,8 @@ def _junction_world(t, st, b, wait, conn, rem, req, ctrl, holds, rear, cand):  #
             stopped[b, i] = True  # a (rolling) stop at the line
     for i in range(n_v):  # asking and free of every connector held by others
         cand[i] = req[i] and not granted[b, i] and (not ctrl[i] or stopped[b, i])
+        if ctrl[i]:  # after the stop, when to go is the driver's choice
+            cand[i] = cand[i] and u[i, _U_GO] * TICK < GO_RATE * DT
         if cand[i]:
             for j in range(n_v):
                 if j != i and holds[j] and _conflicts(t, conn, rear, i, j):

@@ -50,7 +50,7 @@ def _step(t, st, u, work):  # type: ignore[no-untyped-def]
         for i in range(n_v):
             _decide_one(t, st, b, i, u[b, i, _U_ROUTE] * TICK)
         _leaders_world(t, st, b, e_lane, e_coord, e_slot, gap, v_lead, lead)
-        _junction_world(t, st, b, wait, conn, rem, req, ctrl, holds, rear, cand)
+        _junction_world(t, st, b, u[b], wait, conn, rem, req, ctrl, holds, rear, cand)
         for i in range(n_v):
             acc[i] = _acceleration(t, st, b, i, gap[b, i], v_lead[b, i], wait[b, i])
             _random_events(t, st, b, i, u[b, i])
