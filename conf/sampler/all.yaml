@@ -7,3 +7,4 @@ radius_m: 1.8
 sample_resolution_m: 0.25    # MR / FDE work on the heatmap upsampled to this (paper: 0.25 m/px)
 neighbourhood_m: 3.0
 kmeans_iterations: 10
+kmeans_power: 1.0            # pixels weighted by heatmap^power (1: the paper's; > 1 sharpens)

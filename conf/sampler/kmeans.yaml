@@ -4,3 +4,4 @@ k: 6
 resolution_m: ${raster.resolution_m}
 iterations: 10
 radius_m: 1.8
+power: 1.0                   # pixels weighted by heatmap^power (1: the paper's; > 1 sharpens)

@@ -116,6 +116,7 @@ def kmeans_sample(
     resolution_m: float,
     iterations: int = 10,
     radius_m: float = 1.8,
+    power: float = 1.0,
 ) -> torch.Tensor:
     """Probability-weighted KMeans over the pixel centres, started from the NMS points.
 
@@ -126,6 +127,8 @@ def kmeans_sample(
         iterations: maximum number of Lloyd iterations (stops early once no assignment
             changes in the whole batch).
         radius_m: NMS radius of the initialisation (m).
+        power: the pixels are weighted by ``heatmap ** power`` (1: the paper's KMeans; above
+            1 sharpens the map, so that a diffuse background pulls the centroids less).
 
     Returns:
         (B, K, 2) centroids in metres, float32 (float64 for a float64 heatmap).
@@ -133,11 +136,13 @@ def kmeans_sample(
     grid: Grid = heatmap_grid(heatmap, resolution_m, k, "kmeans_sample")
     if iterations < 0:
         raise ValueError(f"kmeans_sample: iterations must be >= 0, got {iterations}")
+    if not power > 0:
+        raise ValueError(f"kmeans_sample: power must be > 0, got {power}")
     init = nms_sample(heatmap, k, resolution_m, radius_m).to(torch.float64)
     x, y = grid.pixel_centres_t(device=heatmap.device, dtype=torch.float64)
     out = []
     for lo in range(0, heatmap.shape[0], KMEANS_CHUNK):
-        mass = normalised(heatmap[lo : lo + KMEANS_CHUNK])
+        mass = normalised(heatmap[lo : lo + KMEANS_CHUNK].clamp_min(0) ** power)
         c, previous = init[lo : lo + KMEANS_CHUNK], None
         for _ in range(iterations):
             new, assign = _lloyd_step(mass, x, y, c)

@@ -183,20 +183,25 @@ class KMeansSampler(Sampler):
     """Probability-weighted KMeans started from the NMS points, label ``kmeans``."""
 
     def __init__(
-        self, k: int = 6, resolution_m: float = 0.5, iterations: int = 10, radius_m: float = 1.8
+        self,
+        k: int = 6,
+        resolution_m: float = 0.5,
+        iterations: int = 10,
+        radius_m: float = 1.8,
+        power: float = 1.0,
     ) -> None:
         _check(k, resolution_m, radius_m, "KMeansSampler")
         if iterations < 0:
             raise ValueError(f"KMeansSampler: iterations must be >= 0, got {iterations}")
-        self.k, self.resolution_m, self.iterations, self.radius_m = (
-            k,
-            resolution_m,
-            iterations,
-            radius_m,
-        )
+        if not power > 0:
+            raise ValueError(f"KMeansSampler: power must be > 0, got {power}")
+        self.k, self.resolution_m, self.iterations = k, resolution_m, iterations
+        self.radius_m, self.power = radius_m, power
 
     def sample(self, heatmap: torch.Tensor, k: int) -> dict[str, torch.Tensor]:
-        out = kmeans_sample(heatmap, k, self.resolution_m, self.iterations, self.radius_m)
+        out = kmeans_sample(
+            heatmap, k, self.resolution_m, self.iterations, self.radius_m, self.power
+        )
         return {"kmeans": out}
 
 
@@ -212,13 +217,14 @@ class AllSamplers(Sampler):
         sample_resolution_m: float = 0.25,
         neighbourhood_m: float = 3.0,
         kmeans_iterations: int = 10,
+        kmeans_power: float = 1.0,
     ) -> None:
         self.fde = FDESampler(
             k, resolution_m, max_iterations, radius_m, sample_resolution_m, neighbourhood_m
         )
         self.mr = MRSampler(k, resolution_m, radius_m, sample_resolution_m)
         self.nms = NMSSampler(k, resolution_m, radius_m)
-        self.kmeans = KMeansSampler(k, resolution_m, kmeans_iterations, radius_m)
+        self.kmeans = KMeansSampler(k, resolution_m, kmeans_iterations, radius_m, kmeans_power)
         self.k, self.resolution_m = k, resolution_m
 
     def sample(self, heatmap: torch.Tensor, k: int) -> dict[str, torch.Tensor]:

@@ -51,6 +51,24 @@ def test_kmeans_matches_numpy(multimodal: torch.Tensor) -> None:
         np.testing.assert_allclose(got[b], want, rtol=0, atol=1e-9)
 
 
+def test_kmeans_power_weights_pixels_by_heatmap_to_the_power() -> None:
+    """One sharp mode on a broad background, K = 1: the centroid is the weighted mean of all
+    pixels, dragged off the mode with power 1 and back near it with power 3 (numpy formula)."""
+    rng = np.random.default_rng(3)
+    heat = rng.uniform(0.05, 0.1, (32, 32))
+    heat[5, 24] = 3.0  # the mode, far from the grid centre
+    h = torch.from_numpy(heat)[None]
+    init = nms_sample(h, 1, 0.5).numpy()[0]  # (1, 2): the mode's pixel
+    for power in (1.0, 3.0):
+        got = kmeans_sample(h, 1, 0.5, iterations=5, power=power).numpy()[0]
+        np.testing.assert_allclose(got, numpy_kmeans(heat**power, init, 5, 0.5), atol=1e-9)
+    plain = kmeans_sample(h, 1, 0.5, power=1.0).numpy()[0, 0]
+    sharp = kmeans_sample(h, 1, 0.5, power=3.0).numpy()[0, 0]
+    assert np.linalg.norm(plain - init[0]) > 3.0 and np.linalg.norm(sharp - init[0]) < 0.5
+    with pytest.raises(ValueError, match="power must be > 0"):
+        kmeans_sample(h, 1, 0.5, power=0.0)
+
+
 def coverage(maps: torch.Tensor, endpoints: torch.Tensor) -> np.ndarray:
     """Mass of the x2 map inside the union of the 1.8 m disks: the MR objective."""
     out = []

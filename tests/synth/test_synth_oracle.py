@@ -54,10 +54,10 @@ def test_observable_reference_redraws_only_what_is_hidden(world: SynthWorld) -> 
         np.testing.assert_array_equal(getattr(st, k), v)
     assert (st.next == -1).all() and not st.granted.any()
     # the city prior of spawn.driver_params: v0_base ~ U(8, 15), headway ~ U(1, 2)
-    assert 8.0 <= st.v0_base.min() and st.v0_base.max() <= 15.0
+    assert st.v0_base.min() >= 8.0 and st.v0_base.max() <= 15.0
     assert abs(st.v0_base.mean() - 11.5) < 0.4 and abs(st.headway.mean() - 1.5) < 0.06
     ratio = st.v0 / st.v0_base  # the current speed choice, U(SPEED_LOW, SPEED_HIGH)
-    assert 0.55 <= ratio.min() and ratio.max() <= 1.35 and abs(ratio.mean() - 0.95) < 0.03
+    assert ratio.min() >= 0.55 and ratio.max() <= 1.35 and abs(ratio.mean() - 0.95) < 0.03
 
 
 def test_three_exit_junction_gives_three_modes(world: SynthWorld) -> None:
