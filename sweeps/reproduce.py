@@ -11,7 +11,8 @@ A Hydra app like every entry point (options in ``conf/reproduce.yaml``)::
 Steps (each an ordinary HOME-lab command, run as a subprocess; a failing step is logged and
 the others go on, the report then marks its cells missing and says why):
 
-1. the trajectory-completion model (``python -m home_lab.train experiment=completion``);
+1. the trajectory-completion model (``python -m home_lab.train experiment=completion``) and
+   the constant-velocity baseline (``model=constant_velocity``, the figures' baseline line);
 2. the training sweeps (``python -m home_lab.train -m +sweep=<name>``): by default
    ``table2_output`` (three heads) and ``modalities`` (regression with k modes). Table III,
    the trade-off figure and Table I use ONE image-heatmap model, as in the paper (its
@@ -20,7 +21,8 @@ the others go on, the report then marks its cells missing and says why):
 3. ``python -m home_lab.evaluate ckpt_path=<ckpt> split=<split> sampler=all completion_ckpt=...``
    on every trained job (one network pass, every sampler, the oracle on the synthetic world),
    with the protocol of :data:`PROTOCOL`: on the synthetic world the checkpoint chosen on val
-   scored on test; on Argoverse the paper's last checkpoint scored on val;
+   scored on test, after an evaluation on val that fits the probability calibration applied
+   on test (``calibration_from``); on Argoverse the paper's last checkpoint scored on val;
 4. ``python -m home_lab.report runs=<sweep dir> out=<out>``.
 
 Everything goes under ``work`` (default ``multirun/reproduce/<scale>-<data>``), the log of
@@ -129,6 +131,9 @@ def main(a: DictConfig) -> None:
             ckpt = (run_dir / "checkpoints" / "best.ckpt") if not a.dry_run else run_dir
             completion = [f"completion_ckpt={ckpt}"]
         ok = False if not completion else ok
+    cv_dir = work / "constant_velocity"
+    cv = ["home_lab.train", "model=constant_velocity", f"hydra.run.dir={cv_dir}", *base]
+    ok &= step("constant_velocity", cv, logs, a.dry_run)  # the figures' baseline line
     for sweep in sweeps:
         sweep_dir = work / sweep
         ok &= step(sweep, ["home_lab.train", "-m", f"+sweep={sweep}", f"seed={seeds}",
@@ -136,10 +141,17 @@ def main(a: DictConfig) -> None:
                    logs, a.dry_run)  # fmt: skip
         split, which = PROTOCOL[a.dataset]
         for job in [] if a.dry_run else trained_jobs(sweep_dir):
-            ok &= step(f"evaluate-{sweep}-{job.name}", ["home_lab.evaluate",
-                       f"ckpt_path={checkpoint_of(job, which)}", f"split={split}", "sampler=all",
-                       f"hydra.run.dir={work / 'evaluate' / f'{sweep}-{job.name}'}",
-                       *completion], logs, a.dry_run)  # fmt: skip
+            name, ckpt = f"{sweep}-{job.name}", f"ckpt_path={checkpoint_of(job, which)}"
+            calibrated = []
+            if split == "test":  # the calibration is fitted on val and applied on test
+                cal_dir = work / "calibrate" / name
+                if step(f"calibrate-{name}", ["home_lab.evaluate", ckpt, "split=val",
+                        "sampler=all", f"hydra.run.dir={cal_dir}", *completion],
+                        logs, a.dry_run):  # fmt: skip
+                    calibrated = [f"calibration_from={cal_dir}"]
+            ok &= step(f"evaluate-{name}", ["home_lab.evaluate", ckpt, f"split={split}",
+                       "sampler=all", f"hydra.run.dir={work / 'evaluate' / name}",
+                       *calibrated, *completion], logs, a.dry_run)  # fmt: skip
     runs = work.relative_to(REPO) if work.is_relative_to(REPO) else work  # as the report says
     scene = (
         a.qualitative_scene if a.qualitative_scene and Path(a.qualitative_scene).is_dir() else None

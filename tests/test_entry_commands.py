@@ -163,5 +163,11 @@ def test_reproduce_runs_end_to_end(tmp_path: Path) -> None:
     for path in evals:
         m = json.loads(path.read_text())
         assert m["split"] == "test" and m["num_labelled"] > 0  # the synthetic world's protocol
+        cal = tmp_path / "work" / "calibrate" / path.parent.name  # fitted on val, applied here
+        assert m["calibration_from"] == str(cal)
+        assert json.loads((cal / "metrics.json").read_text())["split"] == "val"
     text = (tmp_path / "reports" / "README.md").read_text()
     assert "Scored on: the test split (the checkpoint chosen on val)" in text
+    assert "No calibrated evaluation" not in text
+    cv = json.loads((tmp_path / "work" / "constant_velocity" / "metrics.json").read_text())
+    assert cv["model"] == "constant_velocity" and "no constant velocity" not in text

@@ -100,12 +100,19 @@ def diagnostics(records: Sequence[RunRecord]) -> list[str]:
     oracle = (m.get("oracle") or {}).get("mr") or {}
     observable = (m.get("observable") or {}).get("mr") or {}
     if "MR_1" in oracle and "MR_6" in oracle and "MR_6" in mr:
+        easy = float(oracle["MR_1"]) < 0.3
         lines.append(
             f"- Multimodality of the world: the oracle (MR sampler on the re-simulated "
             f"futures) has MR_1 = {pct(oracle['MR_1'])} and MR_6 = {pct(oracle['MR_6'])}; on "
-            "Argoverse 1 even the best models have MR_1 near 50-60% (the paper's tables). A "
-            "small oracle MR_1 means one endpoint covers most futures: the world is not very "
-            "multimodal, which leaves the K = 6 samplers little to win over each other."
+            "Argoverse 1 even the best models have MR_1 near 50-60% (the paper's tables). "
+            + (
+                "An oracle MR_1 this small means one endpoint covers most futures: the world "
+                "is not very multimodal, which leaves the K = 6 samplers little to win over "
+                "each other."
+                if easy
+                else "One endpoint misses a good share of the futures that six cover: the "
+                "K = 6 samplers have modes to find."
+            )
         )
         lines += gap_lines(mr, oracle, observable)
     mass = m.get("heatmap_mass")
