@@ -6,7 +6,8 @@ Rows, each measured in this run on this machine:
   generated sequences have (the floor any generator writing CSVs pays);
 * generation without the oracle (train split: simulate, pick AV and target, write CSVs), with
   1 and with 2 worker processes;
-* generation with the 256-rollout oracle (val split, oracle.h5 written), 1 and 2 workers;
+* generation with the 256-rollout oracle and observable reference (val split, oracle.h5 and
+  observable.h5 written), 1 and 2 workers;
 * peak resident memory of a whole generation run (parent and workers, in fresh processes) for
   two dataset sizes: flat memory means the larger run peaks no higher than the smaller.
 
@@ -97,11 +98,12 @@ def main() -> None:
         t, _ = _timed_generate(root / "g2", args.n, 0, 0, args.workers)
         rows.append((f"generate {args.n}, no oracle, {args.workers} workers", t, args.n, np.nan))
         t, c = _timed_generate(root / "o1", 0, args.oracle_n // 2, args.rollouts, 1)
-        rows.append((f"generate {args.oracle_n // 2} + {args.rollouts}-rollout oracle, 1 worker",
-                     t, args.oracle_n // 2, c))  # fmt: skip
+        label = f"2 x {args.rollouts}-rollout references"
+        rows.append((f"generate {args.oracle_n // 2} + {label}, 1 worker", t, args.oracle_n // 2,
+                     c))  # fmt: skip
         t, _ = _timed_generate(root / "o2", 0, args.oracle_n, args.rollouts, args.workers)
-        rows.append((f"generate {args.oracle_n} + {args.rollouts}-rollout oracle, "
-                     f"{args.workers} workers", t, args.oracle_n, np.nan))  # fmt: skip
+        rows.append((f"generate {args.oracle_n} + {label}, {args.workers} workers", t,
+                     args.oracle_n, np.nan))  # fmt: skip
         mem = {n: _peak_memory(root / f"m{n}", n, args.workers) for n in (args.n // 2, args.n * 2)}
     print("| case | wall s | sequences/s (wall) | sequences per CPU second |")
     print("|---|---:|---:|---:|")

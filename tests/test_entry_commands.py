@@ -12,6 +12,8 @@ import importlib.util
 import json
 import re
 import shlex
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -86,6 +88,23 @@ def tiny(tmp_path_factory: pytest.TempPathFactory) -> list[str]:
 def _run(main: object, entry: str, args: list[str], run_dir: Path) -> dict:
     run_entry_point(main, entry, [*args, f"hydra.run.dir={run_dir}"])  # type: ignore[arg-type]
     return json.loads((run_dir / "metrics.json").read_text())
+
+
+@pytest.mark.slow
+def test_ddp_cpu_trainer_runs_through_the_entry_point(tmp_path: Path) -> None:
+    """``trainer=ddp_cpu`` (2 gloo processes) as a user runs it: a subprocess, since Lightning's
+    DDP launcher starts the second rank by re-running the command line."""
+    run = tmp_path / "run"
+    cmd = [sys.executable, "-m", "home_lab.train", "trainer=ddp_cpu", "debug=fast",
+           f"data.root={tmp_path / 'world'}", f"hydra.run.dir={run}"]  # fmt: skip
+    out = subprocess.run(cmd, cwd=Path(CONFIG_DIR).parent, capture_output=True, text=True,
+                         timeout=600)  # fmt: skip
+    log = out.stdout + out.stderr
+    assert out.returncode == 0, log[-3000:]
+    assert "GLOBAL_RANK: 1, MEMBER: 2/2" in log  # the second process took part
+    metrics = json.loads((run / "metrics.json").read_text())
+    assert metrics["model"] == "heatmap" and metrics["best_checkpoint"]
+    assert 0.0 <= metrics["val"]["val/MR_6"] <= 1.0
 
 
 @pytest.mark.slow

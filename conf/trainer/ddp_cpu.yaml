@@ -3,7 +3,7 @@ _target_: lightning.Trainer
 accelerator: cpu
 devices: 2
 strategy: ddp
-sync_batchnorm: true
+sync_batchnorm: false       # torch.nn.SyncBatchNorm runs on GPUs only (trainer=ddp syncs)
 precision: 32-true
 max_epochs: ${preset.max_epochs}
 log_every_n_steps: 10
