@@ -58,7 +58,7 @@ demo: setup
 	$(PY) -m home_lab.report runs=$(DEMO) out=reports/demo qualitative_scene=$(AV2_SAMPLE)
 
 # Every table and figure of the paper: sweeps -> evaluation -> reports/ (SCALE = the preset:
-# demo, about 10 min on 2 CPU cores; medium, about 20 hours). make reproduce SCALE=paper DATA=argoverse1 ROOT=/data/av1
+# demo, about 11 min on 2 CPU cores; medium, about 25 hours). make reproduce SCALE=paper DATA=argoverse1 ROOT=/data/av1
 SCALE ?= demo
 DATA  ?= synth
 ROOT  ?=

@@ -5,3 +5,5 @@ resolution_m: ${raster.resolution_m}
 iterations: 10
 radius_m: 1.8
 power: 1.0                   # pixels weighted by heatmap^power (1: the paper's; > 1 sharpens)
+# (our heatmaps keep 13-30% background mass: on the 4-epoch medium model's test split KMeans
+#  MR_6 is 57.3% at power 1, 11.4% at 2, 7.4% at 3; the MR sampler's is 5.8%)
