@@ -93,6 +93,12 @@ def step(name: str, args: list[str], logs: Path, dry_run: bool) -> bool:
     return rc == 0
 
 
+def _has_calibration_fit(run_dir: Path) -> bool:
+    """The val evaluation in ``run_dir`` fitted a calibration (a model with K >= 2 forecasts)."""
+    metrics = run_dir / "metrics.json"
+    return metrics.is_file() and bool(json.loads(metrics.read_text()).get("calibration_fit"))
+
+
 def trained_jobs(sweep_dir: Path) -> list[Path]:
     """Job folders of a sweep that finished training (their metrics.json names a checkpoint)."""
     jobs = []
@@ -147,8 +153,8 @@ def main(a: DictConfig) -> None:
                 cal_dir = work / "calibrate" / name
                 if step(f"calibrate-{name}", ["home_lab.evaluate", ckpt, "split=val",
                         "sampler=all", f"hydra.run.dir={cal_dir}", *completion],
-                        logs, a.dry_run):  # fmt: skip
-                    calibrated = [f"calibration_from={cal_dir}"]
+                        logs, a.dry_run) and _has_calibration_fit(cal_dir):  # fmt: skip
+                    calibrated = [f"calibration_from={cal_dir}"]  # (K = 1 has nothing to fit)
             ok &= step(f"evaluate-{name}", ["home_lab.evaluate", ckpt, f"split={split}",
                        "sampler=all", f"hydra.run.dir={work / 'evaluate' / name}",
                        *calibrated, *completion], logs, a.dry_run)  # fmt: skip
