@@ -33,7 +33,7 @@ from home_lab.io import atomic_path
 from home_lab.synth.oracle import REFERENCES, OracleWriter, rollouts
 from home_lab.synth.sequences import NUM_STEPS, simulate_batch, write_csv
 from home_lab.synth.traffic import warm_up
-from home_lab.synth.world import SPLIT_DIRS, SynthWorld, build_world, observable_rng, oracle_rng
+from home_lab.synth.world import SPLIT_DIRS, SynthWorld, build_world, reference_rng
 from home_lab.types import AV1_HISTORY_STEPS
 
 #: Small enough that the chunks spread evenly over the workers (the output does not depend on
@@ -81,22 +81,20 @@ def run_chunk(
     records = simulate_batch(world, split, indices)
     steps = AV1_HISTORY_STEPS if split == "test" and not test_futures else NUM_STEPS
     meta: list[str] = []
-    refs: dict[str, list[tuple[str, str, np.ndarray, np.ndarray]]] = {r: [] for r in REFERENCES}
+    names = REFERENCES if oracle_rollouts > 0 else ()
+    refs: dict[str, list[tuple[str, str, np.ndarray, np.ndarray]]] = {r: [] for r in names}
     for rec in records:
         write_csv(rec, folder, steps)
         meta.append(f"{rec.seq_id},{rec.city_name},{rec.target_off_lane},{rec.attempt}")
-        if oracle_rollouts > 0:
-            origin = rec.clean[1, AV1_HISTORY_STEPS - 1]
-            for name, rng in (
-                ("oracle", oracle_rng(seed, split, rec.index)),
-                ("observable", observable_rng(seed, split, rec.index)),
-            ):
-                futures = rollouts(
-                    world.table, rec.snapshot, int(rec.slots[1]), rng, oracle_rollouts,
-                    observable=name == "observable",
-                )  # fmt: skip
-                refs[name].append((rec.seq_id, rec.city_name, origin, futures))
-    return ChunkResult(meta, refs if oracle_rollouts > 0 else {})
+        origin = rec.clean[1, AV1_HISTORY_STEPS - 1]
+        for name in names:
+            futures = rollouts(
+                world.table, rec.snapshot, int(rec.slots[1]),
+                reference_rng(seed, split, rec.index, name), oracle_rollouts,
+                observable=name == "observable",
+            )  # fmt: skip
+            refs[name].append((rec.seq_id, rec.city_name, origin, futures))
+    return ChunkResult(meta, refs)
 
 
 def _star(args: tuple[int, str, list[int], Path, int, bool]) -> ChunkResult:

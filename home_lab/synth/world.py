@@ -82,14 +82,17 @@ def sequence_rng(seed: int, split: str, index: int, attempt: int) -> np.random.G
     )
 
 
-def oracle_rng(seed: int, split: str, index: int) -> np.random.Generator:
-    """Generator of the oracle rollouts of sequence ``index`` of ``split``."""
-    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(2, SPLITS[split], index)))
+#: The stream of each reference's rollouts (:data:`home_lab.synth.oracle.REFERENCES`).
+_REFERENCE_KEYS = {"oracle": 2, "observable": 3}
 
 
-def observable_rng(seed: int, split: str, index: int) -> np.random.Generator:
-    """Generator of the observable reference's redraws and rollouts of sequence ``index``."""
-    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(3, SPLITS[split], index)))
+def reference_rng(
+    seed: int, split: str, index: int, reference: str = "oracle"
+) -> np.random.Generator:
+    """Generator of the rollouts of ``reference`` (``oracle`` or ``observable``, whose
+    redraws come from it too) for sequence ``index`` of ``split``."""
+    key = (_REFERENCE_KEYS[reference], SPLITS[split], index)
+    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=key))
 
 
 def sequence_id(split: str, index: int) -> str:

@@ -254,11 +254,11 @@ def test_kernel_caches_are_stamped_with_every_kernel_file() -> None:
 _IN_BOUNDS_SCRIPT = """
 from home_lab.synth.oracle import rollouts
 from home_lab.synth.sequences import simulate_batch
-from home_lab.synth.world import build_world, oracle_rng
+from home_lab.synth.world import build_world, reference_rng
 w = build_world(0)
 recs = simulate_batch(w, "val", list(range(12)))
 for r in recs[:4]:
-    rollouts(w.table, r.snapshot, int(r.slots[1]), oracle_rng(0, "val", r.index), 32)
+    rollouts(w.table, r.snapshot, int(r.slots[1]), reference_rng(0, "val", r.index), 32)
 print("in bounds")
 """
 
