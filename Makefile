@@ -3,14 +3,15 @@ PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.setup-stamp
-EXTRAS ?= dev
+EXTRAS ?= dev,slurm
 
 .PHONY: setup setup-av2 test test-fast lint format typecheck bench demo reproduce report clean
 
 setup: $(STAMP)
 
-# Reinstalls only when pyproject.toml changes. torch is pinned in pyproject.toml (CPU build).
-$(STAMP): pyproject.toml
+# Reinstalls only when pyproject.toml or this file changes. torch is pinned in pyproject.toml
+# (CPU build). The slurm extra (Hydra's submitit launcher) is installed so its tests run.
+$(STAMP): pyproject.toml Makefile
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[$(EXTRAS)]'

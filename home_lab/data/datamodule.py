@@ -14,6 +14,7 @@ from home_lab.data.dataset import Augmentation, CachedSampleDataset, collate
 from home_lab.data.preprocess import OnError, SampleOptions, cache_dir_for, preprocess_split
 from home_lab.data.sampler import EpochSampler
 from home_lab.data.sources import SequenceSource
+from home_lab.processes import mp_context
 from home_lab.raster.rasterizer import Rasterizer
 
 
@@ -161,6 +162,7 @@ class HomeDataModule(L.LightningDataModule):
             collate_fn=collate,
             persistent_workers=self.num_workers > 0,
             worker_init_fn=_single_threaded_worker,
+            multiprocessing_context=mp_context() if self.num_workers > 0 else None,
             pin_memory=False,
         )
 

@@ -19,6 +19,7 @@ from home_lab.data.errors import DataError
 from home_lab.data.sample import build_sample
 from home_lab.data.sources import SequenceSource
 from home_lab.io import write_json
+from home_lab.processes import folder_lock, mp_context
 
 OnError = Literal["raise", "skip"]
 _MAX_EXAMPLES = 5
@@ -136,6 +137,23 @@ def preprocess_split(
         raise ValueError(f"shard_size: expected >= 1, got {shard_size}")
     items = source.discover(split)
     out_dir = cache_dir_for(cache_root, split, source, opts)
+    with folder_lock(out_dir):  # jobs of one sweep share a cache: one writes, the rest reuse it
+        return _preprocess_locked(
+            source, items, split, out_dir, opts, shard_size, workers, on_error, console
+        )
+
+
+def _preprocess_locked(
+    source: SequenceSource,
+    items: list[Path],
+    split: str,
+    out_dir: Path,
+    opts: SampleOptions,
+    shard_size: int,
+    workers: int,
+    on_error: OnError,
+    console: Console | None,
+) -> Summary:
     out_dir.mkdir(parents=True, exist_ok=True)
     chunks = [items[i : i + shard_size] for i in range(0, len(items), shard_size)]
     paths = [out_dir / f"shard_{i:05d}.bin" for i in range(len(chunks))]
@@ -174,7 +192,7 @@ def _process_shards(
         for k, (items, path) in enumerate(jobs):
             yield k, process_shard(source, items, path, opts, on_error)
         return
-    with ProcessPoolExecutor(max_workers=workers) as pool:
+    with ProcessPoolExecutor(max_workers=workers, mp_context=mp_context()) as pool:
         futs = {
             pool.submit(process_shard, source, items, path, opts, on_error): k
             for k, (items, path) in enumerate(jobs)

@@ -12,6 +12,7 @@ from home_lab.data.errors import DataError
 from home_lab.data.sources.argoverse import Argoverse1Source
 from home_lab.data.sources.argoverse1 import SPLIT_DIRS
 from home_lab.io import read_json, write_json
+from home_lab.processes import folder_lock
 from home_lab.synth import GENERATOR_VERSION
 from home_lab.types import AV1_HISTORY_STEPS, DEFAULT_LANE_WIDTH_M
 
@@ -69,7 +70,12 @@ class SynthSource(Argoverse1Source):
         return {**super().options(), **self.world}
 
     def ensure(self) -> None:
-        """Generate the world if ``root`` does not hold it yet."""
+        """Generate the world if ``root`` does not hold it yet (once, if several jobs of a
+        sweep ask at the same time: the others wait for it)."""
+        with folder_lock(self.root):
+            self._ensure()
+
+    def _ensure(self) -> None:
         marker = self.root / "world.json"
         if marker.exists():
             found = read_json(marker)
