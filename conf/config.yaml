@@ -33,6 +33,7 @@ work_dir: ${hydra:runtime.cwd}
 run_dir: ${hydra:runtime.output_dir}
 ckpt_path: null            # resume: continues epoch, optimiser and scheduler state exactly
 channels_last: false       # channels-last memory format for the network and its rasters
+compile: false             # torch.compile the network (python -m bench.gpu measures it)
 
 hydra:
   run:

@@ -43,6 +43,8 @@ class HomeLitModule(L.LightningModule):
         scheduler: partial epoch-wise LR scheduler (paper: MultiStepLR halving at 3, 6, 9, 13).
         val_ks: the K of the validation metrics.
         channels_last: put the network and its input rasters in channels-last memory format.
+        compile_net: ``torch.compile`` the network's forward (in place: its checkpoint keys do not
+            change); the first steps then take minutes to compile.
         headline_label: the sampler label that validation scores.
     """
 
@@ -54,6 +56,7 @@ class HomeLitModule(L.LightningModule):
         scheduler: SchedulerFactory | None = None,
         val_ks: Sequence[int] = (1, 6),
         channels_last: bool = False,
+        compile_net: bool = False,
         headline_label: str = "mr",
     ) -> None:
         super().__init__()
@@ -68,6 +71,7 @@ class HomeLitModule(L.LightningModule):
         self.optimizer_factory = optimizer
         self.scheduler_factory = scheduler
         self.channels_last = channels_last
+        self.compile_net = compile_net
         self.headline_label = headline_label
         self.val_ks = tuple(val_ks)
         if not self.val_ks or min(self.val_ks) < 1:
@@ -161,6 +165,10 @@ class HomeLitModule(L.LightningModule):
             if fc.trajectories is not None or "minADE" not in name
         }
         self.log_dict(logged, batch_size=B)
+
+    def configure_model(self) -> None:
+        if self.compile_net:
+            self.net.compile()
 
     def on_fit_start(self) -> None:
         if self.channels_last:

@@ -89,6 +89,12 @@ def test_module_for_every_head_and_backbone(
     assert opt["lr_scheduler"]["scheduler"].milestones == {3: 1, 6: 1, 9: 1, 13: 1}
 
 
+@pytest.mark.parametrize("value", [False, True])
+def test_memory_format_and_compile_reach_the_module(value: bool, compose_config: Compose) -> None:
+    module = instantiate(compose_config([f"channels_last={value}", f"compile={value}"]).model)
+    assert module.channels_last is value and module.compile_net is value
+
+
 @pytest.mark.parametrize("preset", options("preset"))
 @pytest.mark.parametrize("data", options("data"))
 @pytest.mark.parametrize("model", options("model"))

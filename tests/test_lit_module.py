@@ -211,6 +211,18 @@ def test_channels_last_gives_the_same_outputs() -> None:
     torch.testing.assert_close(a, b, rtol=1e-4, atol=1e-4)
 
 
+def test_compile_compiles_the_network_in_place() -> None:
+    """``compile=true``: the network's forward goes through torch.compile once a trainer sets
+    the model up, and its checkpoint keys stay those of the eager network."""
+    plain, compiled = lit(tiny_home()), lit(tiny_home())
+    compiled.compile_net = True
+    plain.configure_model()
+    compiled.configure_model()
+    assert plain.net._compiled_call_impl is None
+    assert compiled.net._compiled_call_impl is not None
+    assert list(compiled.state_dict()) == list(plain.state_dict())
+
+
 def test_bad_options_raise() -> None:
     with pytest.raises(ValueError, match="sampler"):
         HomeLitModule(tiny_home(), sampler=None)

@@ -27,6 +27,7 @@ net:
 sampler: ${sampler}         # validation endpoints of heatmap heads (called with k = max(val_ks))
 val_ks: [1, 6]
 channels_last: ${channels_last}
+compile_net: ${compile}
 optimizer:
   _target_: torch.optim.Adam
   _partial_: true
