@@ -80,27 +80,38 @@ def build(preset: str) -> Any:
 
 
 def with_model_like_heatmaps(module: Any, seed: int) -> None:
-    """Run the real forward, then hand back model-like maps of the same size."""
+    """Run the real forward, then hand back model-like maps of the same size (on the forward's
+    device; generated once per batch size, so their making is not timed)."""
     net = module.net
     real = net.forward
+    made: dict[tuple[int, int, torch.device], torch.Tensor] = {}
 
     def forward(raster: torch.Tensor, history: torch.Tensor, mask: torch.Tensor) -> HeadOutput:
         out = real(raster, history, mask)
         B, _, H, W = out.heatmap_logits.shape
-        maps = model_like_maps(B, H, net.resolution_m, seed)
-        return HeadOutput(heatmap_logits=torch.logit(maps)[:, None])
+        key = (B, H, out.heatmap_logits.device)
+        if key not in made:
+            maps = model_like_maps(B, H, net.resolution_m, seed)
+            made[key] = torch.logit(maps)[:, None].to(key[2])
+        return HeadOutput(heatmap_logits=made[key])
 
     net.forward = forward
 
 
-def timed(ev: Evaluator, batches: list[Batch], repeats: int) -> tuple[float, float]:
-    """Best wall and CPU seconds per batch."""
+def timed(
+    ev: Evaluator, batches: list[Batch], repeats: int, cuda: bool = False
+) -> tuple[float, float]:
+    """Best wall and CPU seconds per batch (``cuda``: synchronised before each clock read)."""
     ev.step(batches[0])  # warm-up
     wall = cpu = math.inf
     for _ in range(repeats):
+        if cuda:
+            torch.cuda.synchronize()
         w0, c0 = time.perf_counter(), time.process_time()
         for batch in batches:
             ev.step(batch)
+        if cuda:
+            torch.cuda.synchronize()
         wall = min(wall, (time.perf_counter() - w0) / len(batches))
         cpu = min(cpu, (time.process_time() - c0) / len(batches))
     return wall, cpu

@@ -52,24 +52,34 @@ class Case:
     steps: int
     device: str
     channels_last: bool
+    compile: bool = False  # torch.compile the network (the step stays eager around it)
 
 
-def _build(case: Case) -> tuple[nn.Module, int, int, float]:
-    channels, size, res, width, range_layers = PRESETS[case.preset]
-    if case.model == "conv":
-        return nn.Conv2d(channels, 64, 3, padding=1), channels, size, res
-    model = HomeModel(
+def build_home(preset: str) -> HomeModel:
+    """The HomeModel of a :data:`PRESETS` entry (heatmap head, random weights, on the CPU)."""
+    channels, size, res, width, range_layers = PRESETS[preset]
+    return HomeModel(
         partial(PaperCNN, width_mult=width),
         partial(HeatmapHead, width_mult=width),
         in_channels=channels,
         input_size=size,
         range_layers=range_layers,
         width_mult=width,
+        resolution_m=res,
     )
-    return model, channels, size, res
 
 
-def _run(case: Case) -> dict[str, float]:
+def _build(case: Case) -> tuple[nn.Module, int, int, float]:
+    channels, size, res, _, _ = PRESETS[case.preset]
+    if case.model == "conv":
+        return nn.Conv2d(channels, 64, 3, padding=1), channels, size, res
+    return build_home(case.preset), channels, size, res
+
+
+def run_case(case: Case) -> dict[str, float]:
+    """One case in this process: ``ms`` / ``best`` median and best wall ms per sample, ``cpu``
+    process CPU ms per sample, ``peak`` MiB (peak CUDA allocation on a GPU, else the process's
+    peak RSS), ``before`` RSS MiB before the timed steps, ``params`` millions."""
     torch.manual_seed(0)
     dev = torch.device(case.device)
     model, channels, size, res = _build(case)
@@ -85,20 +95,21 @@ def _run(case: Case) -> dict[str, float]:
     mask[:, 0] = True
     out_size = getattr(model, "output_size", None) or size
     target = gaussian_target(torch.randn(B, 2, device=dev) * 10, Grid(out_size, res))
+    net = torch.compile(model) if case.compile else model
 
     def step() -> None:
         with torch.autocast(dev.type, dtype=torch.bfloat16, enabled=case.bf16):
             if isinstance(model, HomeModel):
-                logits = model(raster, history, mask).heatmap_logits
+                logits = net(raster, history, mask).heatmap_logits
                 assert logits is not None
             else:
-                logits = model(raster.float() / 255).mean(1, keepdim=True)
+                logits = net(raster.float() / 255).mean(1, keepdim=True)
         loss = focal_loss(logits, target)
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()
 
-    step()  # warm-up
+    step()  # warm-up (and compilation)
     if dev.type == "cuda":
         torch.cuda.synchronize()
         torch.cuda.reset_peak_memory_stats()
@@ -127,7 +138,7 @@ def _run(case: Case) -> dict[str, float]:
 
 
 def _child(case: Case, queue: mp.Queue) -> None:
-    queue.put(_run(case))
+    queue.put(run_case(case))
 
 
 def run_isolated(case: Case) -> dict[str, float]:

@@ -52,9 +52,13 @@ def model_like_maps(n: int, seed: int = 0, device: str = "cpu") -> torch.Tensor:
     return maps.clamp(max=1.0).float().to(device)
 
 
-def _best(fn: Callable[[], object], repeats: int, cuda: bool = False) -> tuple[float, float]:
-    """Best wall time and best process CPU time (s) of ``repeats`` calls after a warm-up."""
-    fn()
+def _best(
+    fn: Callable[[], object], repeats: int, cuda: bool = False, warmup: bool = True
+) -> tuple[float, float]:
+    """Best wall time and best process CPU time (s) of ``repeats`` calls after a warm-up call
+    (none with ``warmup=False``)."""
+    if warmup:
+        fn()
     wall = cpu = math.inf
     for _ in range(repeats):
         if cuda:

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 from enum import IntEnum
-from typing import Final, Protocol
+from typing import ClassVar, Final, Protocol
 
 import numpy as np
 import torch
@@ -280,8 +280,32 @@ class Batch:
     seq_id: list[str]
     city: list[str]
 
+    #: the fields the model reads or is scored on: what goes to its device (origin, heading and
+    #: the ids stay on the host, where the submission and the report use them).
+    MODEL_FIELDS: ClassVar[tuple[str, ...]] = (
+        "raster", "history", "agent_mask", "future", "future_valid", "has_future",
+    )  # fmt: skip
+
     def __len__(self) -> int:
         return self.raster.shape[0]
+
+    def to_device(self, device: torch.device) -> Batch:
+        """This batch with :attr:`MODEL_FIELDS` on ``device`` (non-blocking from pinned
+        memory); itself on the CPU."""
+        if device.type == "cpu":
+            return self
+        moved = {n: getattr(self, n).to(device, non_blocking=True) for n in self.MODEL_FIELDS}
+        return replace(self, **moved)
+
+    def pin_memory(self) -> Batch:
+        """This batch with its tensors in page-locked memory (what a DataLoader with
+        ``pin_memory=True`` calls in its pin-memory thread)."""
+        pinned = {
+            f: getattr(self, f).pin_memory()
+            for f in self.__dataclass_fields__
+            if isinstance(getattr(self, f), torch.Tensor)
+        }
+        return replace(self, **pinned)
 
     @property
     def labelled(self) -> torch.Tensor:

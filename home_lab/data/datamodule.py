@@ -18,7 +18,7 @@ from home_lab.processes import mp_context
 from home_lab.raster.rasterizer import Rasterizer
 
 
-def _single_threaded_worker(worker_id: int) -> None:
+def single_threaded_worker(worker_id: int) -> None:
     """One OpenCV / torch thread per DataLoader worker: workers are the parallelism."""
     cv2.setNumThreads(1)
     torch.set_num_threads(1)
@@ -147,10 +147,14 @@ class HomeDataModule(L.LightningDataModule):
             )
         return n
 
-    def _loader(self, split: str, train: bool) -> DataLoader:
+    def loader(self, split: str, train: bool = False, pin_memory: bool | None = None) -> DataLoader:
         """Train: a fresh order and augmentation each epoch (:class:`EpochSampler`, whose
         ``set_epoch`` Lightning calls) over the first :meth:`num_train_samples` indices;
-        val / test: in order, never augmented."""
+        val / test: in order, never augmented. ``pin_memory``: page-locked batches for fast
+        copies to a GPU; None: where the trainer this module is attached to trains on CUDA."""
+        if pin_memory is None:
+            trainer = getattr(self, "trainer", None)
+            pin_memory = trainer is not None and trainer.strategy.root_device.type == "cuda"
         ds = self.dataset(split, augment=train)
         n = self.num_train_samples(len(ds)) if train else len(ds)
         return DataLoader(
@@ -161,16 +165,16 @@ class HomeDataModule(L.LightningDataModule):
             num_workers=self.num_workers,
             collate_fn=collate,
             persistent_workers=self.num_workers > 0,
-            worker_init_fn=_single_threaded_worker,
+            worker_init_fn=single_threaded_worker,
             multiprocessing_context=mp_context() if self.num_workers > 0 else None,
-            pin_memory=False,
+            pin_memory=pin_memory,
         )
 
     def train_dataloader(self) -> DataLoader:
-        return self._loader("train", train=True)
+        return self.loader("train", train=True)
 
     def val_dataloader(self) -> DataLoader:
-        return self._loader("val", train=False)
+        return self.loader("val")
 
     def test_dataloader(self) -> DataLoader:
-        return self._loader("test", train=False)
+        return self.loader("test")

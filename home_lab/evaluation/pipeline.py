@@ -11,7 +11,6 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 from torch.utils.data import DataLoader
 
-from home_lab.data.dataset import collate
 from home_lab.evaluation.calibration import reliability_figure
 from home_lab.evaluation.calibration_map import load_calibration_fit
 from home_lab.evaluation.completion import Completion
@@ -85,10 +84,7 @@ def _batches(loader: DataLoader, limit: int | None, device: torch.device) -> Any
     for i, batch in enumerate(loader):
         if limit is not None and i >= limit:
             return
-        if device.type != "cpu":  # origin / heading / ids stay on the host
-            for name in ("raster", "history", "agent_mask", "future", "future_valid", "has_future"):
-                setattr(batch, name, getattr(batch, name).to(device, non_blocking=True))
-        yield batch
+        yield batch.to_device(device)
 
 
 def save_predictions(path: Path, result: EvalResult) -> None:
@@ -155,10 +151,7 @@ def evaluate(cfg: DictConfig, overrides: list[str]) -> dict[str, Any]:
     )
     datamodule = instantiate(cfg.data)
     datamodule.prepare_split(cfg.split)
-    loader = DataLoader(
-        datamodule.dataset(cfg.split), batch_size=datamodule.batch_size, shuffle=False,
-        num_workers=datamodule.num_workers, collate_fn=collate,
-    )  # fmt: skip
+    loader = datamodule.loader(cfg.split, pin_memory=device.type == "cuda")
     keep = ["*"] if cfg.save_predictions else ([cfg.submission.sampler] if fmt else [])
     evaluator = Evaluator(
         module, completion, sampler, ks=list(ev_cfg.ks), k_max=ev_cfg.k_max,
