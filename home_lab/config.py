@@ -6,10 +6,13 @@
 * ``${cpu_precision:}``: ``bf16-mixed`` where the processor has bf16 matrix or vector units
   (Intel AMX, AVX-512 BF16: bf16 autocast trains the CPU preset about 1.6x faster there,
   reports/BENCHMARKS.md), else ``32-true`` (without them bf16 is emulated and slower).
+* ``${run_id:${run_dir}}``: a short id of the run folder (its absolute path hashed), the same
+  whenever a run is resumed into its folder (the W&B run id).
 """
 
 from __future__ import annotations
 
+import hashlib
 from pathlib import Path
 from typing import Final
 
@@ -47,9 +50,16 @@ def cpu_precision() -> str:
     return "bf16-mixed" if BF16_FLAGS & cpu_flags() else "32-true"
 
 
+def run_id(run_dir: str) -> str:
+    """12 hex digits naming the run folder ``run_dir`` (its resolved absolute path)."""
+    return hashlib.sha1(str(Path(run_dir).resolve()).encode()).hexdigest()[:12]
+
+
 def register_resolvers() -> None:
     """Register the resolvers (idempotent)."""
     if not OmegaConf.has_resolver("raster_channels"):
         OmegaConf.register_new_resolver("raster_channels", raster_channels)
     if not OmegaConf.has_resolver("cpu_precision"):
         OmegaConf.register_new_resolver("cpu_precision", cpu_precision)
+    if not OmegaConf.has_resolver("run_id"):
+        OmegaConf.register_new_resolver("run_id", run_id)

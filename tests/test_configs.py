@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 from collections.abc import Callable
 from pathlib import Path
 
@@ -75,6 +76,14 @@ def test_logger_options(
     monkeypatch.setenv("WANDB_MODE", "offline")
     cfg = compose_config([f"logger={name}"])
     assert all(instantiate(c) is not None for c in cfg.logger.values())
+
+
+def test_the_wandb_run_is_named_by_its_run_folder(compose_config: Compose) -> None:
+    """Resuming into a run folder continues its W&B run; another folder is another run."""
+    cfg = compose_config(["logger=wandb"])
+    expected = hashlib.sha1(str(Path(cfg.run_dir).resolve()).encode()).hexdigest()[:12]
+    assert cfg.logger.wandb.id == expected and cfg.logger.wandb.resume == "allow"
+    assert cfg.logger.csv._target_ == "home_lab.loggers.AppendingCSVLogger"
 
 
 @pytest.mark.parametrize("head", options("head"))

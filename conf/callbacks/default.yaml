@@ -8,6 +8,17 @@ checkpoint:
   mode: min
   save_top_k: 1
   save_last: true
+  enable_version_counter: false   # one last.ckpt, whichever callback wrote it last
+# last.ckpt every preset.checkpoint_every_n_steps training steps too, so that a run killed
+# mid-epoch resumes from minutes ago (ckpt_path=<run>/checkpoints/last.ckpt), not from the
+# last epoch's end. Disabled where the preset sets null.
+periodic_checkpoint:
+  _target_: lightning.pytorch.callbacks.ModelCheckpoint
+  dirpath: ${run_dir}/checkpoints
+  every_n_train_steps: ${preset.checkpoint_every_n_steps}
+  save_top_k: 0
+  save_last: true
+  enable_version_counter: false
 lr_monitor:
   _target_: lightning.pytorch.callbacks.LearningRateMonitor
   logging_interval: epoch

@@ -1,5 +1,5 @@
 csv:
-  _target_: lightning.pytorch.loggers.CSVLogger
+  _target_: home_lab.loggers.AppendingCSVLogger   # appends when a run is resumed
   save_dir: ${run_dir}
   name: logs
   version: ""

@@ -6,9 +6,11 @@ wandb:
   project: home-lab
   name: ${oc.select:experiment_name,null}
   offline: true
+  id: ${run_id:${run_dir}}   # the run folder's: resuming into it continues the W&B run
+  resume: allow
   log_model: false
 csv:
-  _target_: lightning.pytorch.loggers.CSVLogger
+  _target_: home_lab.loggers.AppendingCSVLogger   # appends when a run is resumed
   save_dir: ${run_dir}
   name: logs
   version: ""

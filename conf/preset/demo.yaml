@@ -12,3 +12,4 @@ preset:
   num_workers: 2
   max_epochs: 3
   lr_milestones: [2]        # epochs where the learning rate halves
+  checkpoint_every_n_steps: null   # last.ckpt also every N steps (null: at epoch ends only)

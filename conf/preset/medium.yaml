@@ -14,3 +14,4 @@ preset:
   num_workers: 2
   max_epochs: 16
   lr_milestones: [6, 10, 13]
+  checkpoint_every_n_steps: 250    # about 3 minutes on 2 cores (an epoch: 14 min)

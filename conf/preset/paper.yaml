@@ -14,3 +14,4 @@ preset:
   num_workers: 8
   max_epochs: 16
   lr_milestones: [3, 6, 9, 13]
+  checkpoint_every_n_steps: 5000   # a few minutes on one GPU (an AV1 epoch: 6,436 steps)

@@ -9,7 +9,7 @@ from collections.abc import Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Final, Literal
 
 from rich.console import Console
 from rich.progress import Progress
@@ -20,6 +20,7 @@ from home_lab.data.sample import build_sample
 from home_lab.data.sources import SequenceSource
 from home_lab.io import write_json
 from home_lab.processes import folder_lock, mp_context
+from home_lab.types import AgentSample
 
 OnError = Literal["raise", "skip"]
 _MAX_EXAMPLES = 5
@@ -32,6 +33,11 @@ class SampleOptions:
     max_agents: int = 32
     map_radius_m: float = 80.0
     neighbour_radius_m: float = 100.0
+
+
+#: Raised whenever a reader or :func:`build_sample` changes what it accepts or produces, so
+#: that caches made under the old rules are not reused (2: the strict readers of issue 15).
+READERS_VERSION: Final = 2
 
 
 @dataclass
@@ -55,6 +61,7 @@ def cache_dir_for(
     key = json.dumps(
         {
             "version": VERSION,
+            "readers": READERS_VERSION,
             "source": type(source).__name__,
             "source_options": source.options(),
             **asdict(opts),
@@ -73,10 +80,7 @@ def process_shard(
     examples: list[str] = []
     for item in items:
         try:
-            scene = source.load(item)
-            sample = build_sample(
-                scene, opts.max_agents, opts.map_radius_m, opts.neighbour_radius_m
-            )
+            sample = _read_sample(source, item, opts)
         except DataError as exc:
             if on_error == "raise":
                 raise
@@ -95,6 +99,30 @@ def process_shard(
     }
     write_shard(out, blobs, ids, stats)
     return stats
+
+
+def _read_sample(source: SequenceSource, item: Path, opts: SampleOptions) -> AgentSample:
+    """One item's sample; whatever goes wrong in reading it is a :class:`DataError` naming
+    the item (a reader's own errors name the file and field; anything else, such as a decode
+    or IO error a reader did not expect, is wrapped with its type)."""
+    try:
+        scene = source.load(item)
+        sample = build_sample(scene, opts.max_agents, opts.map_radius_m, opts.neighbour_radius_m)
+    except DataError:
+        raise
+    except Exception as exc:
+        msg = f"cannot read: {type(exc).__name__}: {exc}"
+        raise DataError(item, "", msg, "unreadable") from exc
+    if len(sample.map.centerlines.offsets) <= 1:
+        x, y = sample.origin
+        raise DataError(
+            item,
+            "map",
+            f"no lane within {opts.map_radius_m:g} m of the target's last observed position "
+            f"({x:.1f}, {y:.1f}) in {sample.city}: the track is not on its map",
+            "no_map",
+        )
+    return sample
 
 
 def _shard_done(path: Path, items: list[Path]) -> dict[str, Any] | None:

@@ -10,6 +10,7 @@ import pytest
 
 from home_lab.data.errors import DataError
 from home_lab.data.sample import build_sample, heading_from_motion
+from home_lab.data.sources import Argoverse1Source
 from home_lab.data.sources.argoverse1 import discover_split, load_maps, read_sequence
 from home_lab.data.sources.argoverse1_map import Argoverse1Map
 from home_lab.types import AgentType, TurnDirection
@@ -164,6 +165,12 @@ def _edit_csv(root: Path, fn) -> Path:
     return path
 
 
+def _slow_clock(line: str) -> str:
+    """A CSV row with its time since the start stretched tenfold."""
+    t, rest = line.split(",", 1)
+    return f"{315969904 + 10 * (float(t) - 315969904):.6f},{rest}"
+
+
 CASES = {
     "missing_column": (
         lambda ls: [",".join(l.split(",")[:4] + l.split(",")[5:]) for l in ls],
@@ -194,6 +201,40 @@ CASES = {
         "TIMESTAMP",
         "duplicate_timestamp",
     ),
+    "cut_at_a_row": (  # the file ends after 4.0 s: 21 future steps, not 30
+        lambda ls: ls[:1] + [l for l in ls[1:] if float(l.split(",")[0]) < 315969908.05],
+        "TIMESTAMP",
+        "agent_steps",
+    ),
+    "first_agent_rows_missing": (  # 35 steps left: 5 observed ones and 15 from the future
+        lambda ls: (
+            ls[:1]
+            + [l for l in ls[1:] if ",AGENT," not in l or float(l.split(",")[0]) > 315969905.45]
+        ),
+        "TIMESTAMP",
+        "agent_steps",
+    ),
+    "one_second_steps": (  # 50 steps 1 s apart instead of 0.1 s
+        lambda ls: ls[:1] + [_slow_clock(line) for line in ls[1:]],
+        "TIMESTAMP",
+        "time_step",
+    ),
+    "a_coordinate_at_1e12_m": (
+        lambda ls: ls[:1] + [ls[1].replace(",20.0000,", ",1000000000000.0,")] + ls[2:],
+        "X,Y",
+        "off_map",
+    ),
+    "the_track_shifted_off_the_map": (
+        lambda ls: (
+            ls[:1]
+            + [
+                ",".join([*p[:3], f"{float(p[3]) + 5e4:.4f}", *p[4:]])
+                for p in (l.split(",") for l in ls[1:])
+            ]
+        ),
+        "X,Y",
+        "off_map",
+    ),
     "unknown_city": (
         lambda ls: [l.replace(",MIA", ",XYZ") for l in ls],
         "CITY_NAME",
@@ -210,6 +251,29 @@ def test_bad_csv(av1_copy: Path, maps: dict[str, Argoverse1Map], case: str) -> N
         read_sequence(path, maps)
     assert str(path) in str(info.value) and field in str(info.value)
     assert info.value.reason == reason
+
+
+def test_binary_garbage_is_a_data_error(av1_copy: Path, maps: dict[str, Argoverse1Map]) -> None:
+    path = av1_copy / "train" / "data" / "1.csv"
+    path.write_bytes(b"TIMESTAMP,TRACK_ID\n" + bytes(range(128, 256)) * 8)
+    with pytest.raises(DataError) as info:
+        read_sequence(path, maps)
+    assert str(path) in str(info.value) and info.value.reason == "unreadable"
+
+
+def test_each_split_gets_the_steps_it_promises(av1_copy: Path) -> None:
+    """train / val must carry the whole future; test may have the observed 20 steps only (the
+    official test) or all 50 (the synthetic world's test)."""
+    source = Argoverse1Source(av1_copy, av1_copy / "map_files")
+    assert source.load(discover_split(av1_copy, "test")[0]).timestamps.shape == (20,)
+    observed = discover_split(av1_copy, "test")[0].read_text()
+    val = discover_split(av1_copy, "val")[0]
+    val.write_text(observed)  # a val sequence without its future
+    with pytest.raises(DataError) as info:
+        source.load(val)
+    assert info.value.reason == "agent_steps" and "expected 50" in str(info.value)
+    shutil.copy(discover_split(av1_copy, "train")[0], discover_split(av1_copy, "test")[0])
+    assert source.load(discover_split(av1_copy, "test")[0]).timestamps.shape == (50,)
 
 
 def test_empty_split_folder(tmp_path: Path) -> None:

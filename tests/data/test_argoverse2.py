@@ -358,6 +358,14 @@ def _remove(name: str) -> Callable[[Path], Path]:
     return apply
 
 
+def _rename(name: str, new: str) -> Callable[[Path], Path]:
+    def apply(scenario: Path) -> Path:
+        (scenario / name).rename(scenario / new)
+        return scenario / new
+
+    return apply
+
+
 def _nan_x(df: pd.DataFrame) -> pd.DataFrame:
     df.loc[df.index[7], "position_x"] = np.nan
     return df
@@ -418,6 +426,21 @@ BAD_INPUTS = {
         _edit_table(lambda d: d.assign(object_type=d.object_type.replace("static", "tree"))),
         "object_type",
         "unknown_type",
+    ),
+    "parquet_of_another_scenario": (
+        _edit_table(lambda d: d.assign(scenario_id="0b2e6f0a-0000-4a98-b02e-db8c9327d151")),
+        "scenario_id",
+        "id_mismatch",
+    ),
+    "map_named_for_another_scenario": (
+        _rename(MAP_JSON.name, "log_map_archive_0b2e6f0a-0000-4a98-b02e-db8c9327d151.json"),
+        "scenario_id",
+        "id_mismatch",
+    ),
+    "parquet_named_for_another_scenario": (
+        _rename(PARQUET.name, "scenario_0b2e6f0a-0000-4a98-b02e-db8c9327d151.parquet"),
+        "scenario_id",
+        "id_mismatch",
     ),
     "corrupt_parquet": (_write(PARQUET.name, b"PAR1 not really a parquet file"), "", "unreadable"),
     "missing_parquet": (_remove(PARQUET.name), "scenario_*.parquet", "missing_scenario"),

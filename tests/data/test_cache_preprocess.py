@@ -93,6 +93,31 @@ def test_preprocess_skips_and_counts_bad_sequences(tmp_path: Path) -> None:
         preprocess_split(_source(root), "train", tmp_path / "c3", SampleOptions(), on_error="raise")
 
 
+def test_every_kind_of_bad_file_is_skipped_and_counted(tmp_path: Path) -> None:
+    """Binary garbage, a track beside the road but 150 m from any lane, and a reader failure
+    nobody foresaw: each a counted skip under ``on_error=skip``, the split goes on."""
+    root = _world(tmp_path, 5)
+    (root / "train/data/2.csv").write_bytes(b"TIMESTAMP,X\n" + bytes(range(128, 256)) * 4)
+    lines = (root / "train/data/3.csv").read_text().splitlines()
+    off = [lines[0]] + [",".join([*f[:4], f"{float(f[4]) - 150:.4f}", f[5]])
+                        for f in (line.split(",") for line in lines[1:])]  # fmt: skip
+    (root / "train/data/3.csv").write_text("\n".join(off) + "\n")
+
+    class Flaky(Argoverse1Source):
+        def load(self, item: Path):  # type: ignore[no-untyped-def]
+            if item.name == "4.csv":
+                raise RuntimeError("a reader failure nobody foresaw")
+            return super().load(item)
+
+    s = preprocess_split(Flaky(root, root / "map_files"), "train", tmp_path / "c", SampleOptions(),
+                         on_error="skip")  # fmt: skip
+    assert s.written == 2 and s.skipped == {"unreadable": 2, "no_map": 1}
+    assert any("3.csv [map]: no lane within 80 m" in e for e in s.examples), s.examples
+    assert any("4.csv: cannot read: RuntimeError" in e for e in s.examples), s.examples
+    with pytest.raises(DataError, match="2.csv"):
+        preprocess_split(_source(root), "train", tmp_path / "c2", SampleOptions(), on_error="raise")
+
+
 def test_preprocess_resumes_after_interruption(tmp_path: Path) -> None:
     root = _world(tmp_path, 5)
     bad = root / "train/data/3.csv"

@@ -6,7 +6,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from home_lab.data.sources.argoverse1 import discover_split, load_maps, read_sequence
+from home_lab.data.sources.argoverse1 import SPLIT_DIRS, discover_split, load_maps, read_sequence
 from home_lab.data.sources.argoverse1_map import Argoverse1Map
 from home_lab.types import AV1_HISTORY_STEPS, AV2_HISTORY_STEPS, DEFAULT_LANE_WIDTH_M, Scene
 
@@ -52,7 +52,9 @@ class Argoverse1Source:
         return discover_split(self.root, split)
 
     def load(self, item: Path) -> Scene:
-        return read_sequence(item, self.maps, self.num_history)
+        # train / val carry their futures; the test split may (the synthetic world's does)
+        test = Path(item).parent.parent.name == SPLIT_DIRS["test"].split("/")[0]
+        return read_sequence(item, self.maps, self.num_history, labelled=None if test else True)
 
 
 class Argoverse2Source:

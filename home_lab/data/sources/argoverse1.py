@@ -16,13 +16,19 @@ import pandas as pd
 
 from home_lab.data.errors import DataError
 from home_lab.data.sources.argoverse1_map import Argoverse1Map, find_city_files
-from home_lab.types import AV1_HISTORY_STEPS, AgentType, Scene
+from home_lab.types import AV1_FUTURE_STEPS, AV1_HISTORY_STEPS, AgentType, Scene
 
 COLUMNS: Final = ("TIMESTAMP", "TRACK_ID", "OBJECT_TYPE", "X", "Y", "CITY_NAME")
 SPLIT_DIRS: Final = {"train": "train/data", "val": "val/data", "test": "test_obs/data"}
 _TYPES: Final = {"AGENT": AgentType.TARGET, "AV": AgentType.AV, "OTHERS": AgentType.VEHICLE}
 #: Largest gap between a track's timestamp and the AGENT's grid that still counts as the step.
 _SNAP_S: Final = 0.04
+#: The format's sampling: 10 Hz; the AGENT's steps may be off it by at most the tolerance.
+STEP_S: Final = 0.1
+STEP_TOLERANCE_S: Final = 0.02
+#: How far outside its city's mapped lanes a coordinate may lie (the sequences are recorded on
+#: mapped roads; a point farther out is a unit or offset mistake, not a vehicle).
+MAP_MARGIN_M: Final = 200.0
 
 
 def discover_split(root: Path, split: str) -> list[Path]:
@@ -48,7 +54,8 @@ def read_csv_table(path: Path) -> pd.DataFrame:
     """Read and validate one sequence CSV (columns, numbers, no NaN)."""
     try:
         df = pd.read_csv(path, dtype={"TRACK_ID": str, "OBJECT_TYPE": str, "CITY_NAME": str})
-    except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
+    except (OSError, UnicodeDecodeError, ValueError, pd.errors.ParserError) as exc:
+        # ValueError covers pandas' EmptyDataError and a dtype that does not parse
         raise DataError(path, "", f"cannot read CSV: {exc}", "unreadable") from exc
     missing = [c for c in COLUMNS if c not in df.columns]
     if missing:
@@ -64,23 +71,37 @@ def read_csv_table(path: Path) -> pd.DataFrame:
 
 
 def read_sequence(
-    path: Path, maps: dict[str, Argoverse1Map], num_history: int = AV1_HISTORY_STEPS
+    path: Path,
+    maps: dict[str, Argoverse1Map],
+    num_history: int = AV1_HISTORY_STEPS,
+    num_future: int = AV1_FUTURE_STEPS,
+    labelled: bool | None = None,
 ) -> Scene:
     """Read one Argoverse 1 sequence CSV into a :class:`Scene`.
+
+    Checks what the format promises: one AGENT observed at every step, ``num_history`` +
+    ``num_future`` steps (``labelled``: True, train / val), or ``num_history`` only (False),
+    or either (None: the test split, whose futures only the synthetic world publishes); its
+    timestamps strictly increasing at :data:`STEP_S` (within :data:`STEP_TOLERANCE_S`);
+    every coordinate within :data:`MAP_MARGIN_M` of its city's mapped lanes.
 
     Args:
         path: the CSV file.
         maps: loaded city maps by city name.
         num_history: observed steps (20 for Argoverse 1).
+        num_future: future steps of a labelled sequence (30).
+        labelled: whether the sequence must carry its future (see above).
 
     Raises:
-        DataError: bad columns or values, no AGENT, too short AGENT history, duplicate
-            timestamps, or a city without a map.
+        DataError: bad columns or values, no AGENT, an AGENT with the wrong number of steps
+            or spacing, duplicate timestamps, a city without a map, or a point off the map.
     """
     path = Path(path)
     df = read_csv_table(path)
     city = _city(df, path, maps)
+    _check_on_map(df, path, maps[city])
     agent_id, times = _agent_time_grid(df, path, num_history)
+    _check_steps(times, path, num_history, num_future, labelled)
     track_ids, positions, valid, types = _track_arrays(df, path, times)
     return Scene(
         seq_id=path.stem,
@@ -107,6 +128,52 @@ def _city(df: pd.DataFrame, path: Path, maps: dict[str, Argoverse1Map]) -> str:
             path, "CITY_NAME", f"unknown city {city!r}; have {sorted(maps)}", "unknown_city"
         )
     return city
+
+
+def _check_on_map(df: pd.DataFrame, path: Path, city_map: Argoverse1Map) -> None:
+    """Every X, Y within :data:`MAP_MARGIN_M` of the city's mapped lanes."""
+    lo, hi = city_map.extent[:2] - MAP_MARGIN_M, city_map.extent[2:] + MAP_MARGIN_M
+    xy = df[["X", "Y"]].to_numpy(np.float64)
+    off = ~((xy >= lo) & (xy <= hi)).all(1)
+    if off.any():
+        row = int(np.flatnonzero(off)[0])
+        raise DataError(
+            path,
+            "X,Y",
+            f"{int(off.sum())} rows lie outside the {city_map.city} map's extent "
+            f"(x {lo[0]:.0f}..{hi[0]:.0f}, y {lo[1]:.0f}..{hi[1]:.0f} m, lanes + "
+            f"{MAP_MARGIN_M:.0f} m); first: row {row + 2} at ({xy[row, 0]:.6g}, {xy[row, 1]:.6g})",
+            "off_map",
+        )
+
+
+def _check_steps(
+    times: np.ndarray, path: Path, num_history: int, num_future: int, labelled: bool | None
+) -> None:
+    """The AGENT's step count (see :func:`read_sequence`) and 10 Hz spacing."""
+    full = num_history + num_future
+    allowed = {True: (full,), False: (num_history,), None: (num_history, full)}[labelled]
+    if len(times) not in allowed:
+        want = " or ".join(str(n) for n in allowed)
+        raise DataError(
+            path,
+            "TIMESTAMP",
+            f"the AGENT has {len(times)} steps, expected {want} ({num_history} observed"
+            + (f" + {num_future} future" if full in allowed else "")
+            + f" at {STEP_S} s): a cut or incomplete sequence",
+            "agent_steps",
+        )
+    gaps = np.diff(times)
+    bad = np.abs(gaps - STEP_S) > STEP_TOLERANCE_S
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise DataError(
+            path,
+            "TIMESTAMP",
+            f"the AGENT's steps must be {STEP_S} s apart (+-{STEP_TOLERANCE_S} s); "
+            f"{int(bad.sum())} gaps are not, first {gaps[i]:.3f} s after step {i}",
+            "time_step",
+        )
 
 
 def _agent_time_grid(df: pd.DataFrame, path: Path, num_history: int) -> tuple[object, np.ndarray]:

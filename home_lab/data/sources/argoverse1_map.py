@@ -154,6 +154,8 @@ class Argoverse1Map:
             [np.r_[ln.centerline.min(0), ln.centerline.max(0)] for ln in lanes], np.float64
         )
         self.index = LaneIndex.build(bboxes)
+        #: (4,) xmin, ymin, xmax, ymax of the city's lanes (city metres)
+        self.extent = np.r_[bboxes[:, :2].min(0), bboxes[:, 2:].max(0)]
         self._turn = np.array([ln.turn_direction for ln in lanes], np.int8)
         self._inter = np.array([ln.is_intersection for ln in lanes], bool)
         self._ctrl = np.array([ln.has_traffic_control for ln in lanes], bool)

@@ -140,6 +140,25 @@ def read_tracks_table(path: Path) -> pd.DataFrame:
     return df
 
 
+def _check_ids(scenario_dir: Path, parquet: Path, map_json: Path, content_id: str) -> None:
+    """The folder, both file names and the table's ``scenario_id`` name one scenario (a copy
+    of another scenario's file would otherwise give two samples the same id, or a map of
+    another place)."""
+    folder_id = scenario_dir.name
+    for path, found, what in (
+        (parquet, content_id, "its scenario_id column"),
+        (parquet, parquet.stem.removeprefix("scenario_"), "its file name"),
+        (map_json, map_json.stem.removeprefix("log_map_archive_"), "its file name"),
+    ):
+        if found != folder_id:
+            raise DataError(
+                path,
+                "scenario_id",
+                f"{what} names scenario {found!r}, but it lies in the folder of {folder_id!r}",
+                "id_mismatch",
+            )
+
+
 def _time_grid(df: pd.DataFrame, path: Path, num_history: int) -> np.ndarray:
     """(T,) float64 seconds of the scenario's steps, validated against ``timestep``."""
     num = int(df["num_timestamps"].iloc[0])
@@ -279,6 +298,7 @@ def load_scenario(
         )
     parquet, map_json = scenario_files(Path(scenario_dir))
     df = read_tracks_table(parquet)
+    _check_ids(Path(scenario_dir), parquet, map_json, str(df["scenario_id"].iloc[0]))
     timestamps = _time_grid(df, parquet, num_history)
     track_ids, codes, positions, headings, valid = _track_arrays(df, parquet, len(timestamps))
     focal_id = str(df["focal_track_id"].iloc[0])
