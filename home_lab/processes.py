@@ -8,7 +8,11 @@ share the generated world and its cache, and may build them at the same moment.
 
 from __future__ import annotations
 
+import ctypes
 import multiprocessing as mp
+import os
+import signal
+import sys
 from multiprocessing.context import BaseContext
 from pathlib import Path
 
@@ -31,3 +35,22 @@ def folder_lock(folder: Path) -> FileLock:
     concurrent jobs build it once and the others wait, then reuse it."""
     folder.parent.mkdir(parents=True, exist_ok=True)
     return FileLock(folder.with_name(f"{folder.name}.lock"))
+
+
+_PR_SET_PDEATHSIG = 1  # linux/prctl.h
+
+
+def die_with_parent(parent_pid: int) -> None:
+    """Ask the kernel to kill this process when its parent dies (Linux ``prctl``), so that
+    a ``kill -9`` of a preprocessing or generation run leaves no worker behind; a no-op
+    elsewhere. ``parent_pid``: the parent as the worker was started, to catch a parent that
+    died before the request."""
+    if sys.platform != "linux":
+        return
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+    except (OSError, AttributeError):  # no libc prctl: the worker still ends with its queue
+        return
+    if os.getppid() != parent_pid:
+        os._exit(1)

@@ -2,14 +2,17 @@
 
 Shard layout (``shard_00000.bin``)::
 
-    [record 0][record 1]...[record n-1][footer][footer length: uint64 LE][MAGIC]
+    [record 0][record 1]...[record n-1][footer][footer length: uint64 LE][footer CRC32][MAGIC]
 
 Each record is one zlib-compressed pickle of a dict of small numpy arrays (see
-:func:`encode_sample`); the footer is a pickle holding the record offsets, sequence ids and
-the shard's preprocessing statistics. A shard is written under a temporary name and renamed
-when complete (:func:`home_lab.io.atomic_path`), so a shard file that exists is whole; a
-failed write removes its temporary file, and one left by a killed run (``.shard_*.tmp``) is
-never read.
+:func:`encode_sample`); the footer is a pickle holding the record offsets, their CRC32s,
+sequence ids and the shard's preprocessing statistics (with what its inputs were: see
+:mod:`home_lab.data.preprocess`). Every record's checksum is verified when it is read
+(:meth:`ShardReader.read`) and every record's by :func:`verify_shard`, so a flipped bit is an
+error naming the shard and the record, never a garbled sample. A shard is written under a
+temporary name and renamed when complete (:func:`home_lab.io.atomic_path`), so a shard file
+that exists is whole; a failed write removes its temporary file, and one left by a killed
+run (``.shard_*.tmp``) is never read.
 
 Storage choices (to stay well under 20 KB a sample): map vertices as float16 (0.06 m steps
 at 80 m, far below the 0.5 m raster pixel); lane boundaries that the source derives from the
@@ -34,8 +37,9 @@ from home_lab.io import atomic_path
 from home_lab.types import AgentSample, LocalMap, Polylines
 
 MAGIC: Final = b"HOMECACH"
-VERSION: Final = 1
-_TAIL = struct.Struct("<Q8s")
+VERSION: Final = 2  # 2: record and footer checksums
+_TAIL = struct.Struct("<QI8s")
+_REPAIR: Final = "the shard is corrupt; rerun preprocessing, which replaces it"
 
 
 def _pack_lines(lines: Polylines) -> tuple[np.ndarray, np.ndarray]:
@@ -128,16 +132,20 @@ def write_shard(path: Path, blobs: list[bytes], seq_ids: list[str], stats: dict[
     """Write a complete shard atomically (:func:`home_lab.io.atomic_path`, flushed to disk)."""
     offsets = np.zeros(len(blobs) + 1, np.int64)
     np.cumsum([len(b) for b in blobs], out=offsets[1:])
+    crc = np.array([zlib.crc32(b) for b in blobs], np.uint32)
     footer = pickle.dumps(
-        {"version": VERSION, "offsets": offsets, "seq_ids": seq_ids, "stats": stats}
+        {"version": VERSION, "offsets": offsets, "crc": crc, "seq_ids": seq_ids, "stats": stats}
     )
-    with atomic_path(path) as tmp, open(tmp, "wb") as f:
-        for b in blobs:
-            f.write(b)
-        f.write(footer)
-        f.write(_TAIL.pack(len(footer), MAGIC))
-        f.flush()
-        os.fsync(f.fileno())  # on disk before the rename: a shard that exists is whole
+    try:
+        with atomic_path(path) as tmp, open(tmp, "wb") as f:
+            for b in blobs:
+                f.write(b)
+            f.write(footer)
+            f.write(_TAIL.pack(len(footer), zlib.crc32(footer), MAGIC))
+            f.flush()
+            os.fsync(f.fileno())  # on disk before the rename: a shard that exists is whole
+    except OSError as exc:  # disk full, quota, permissions: name the shard (none is left)
+        raise OSError(exc.errno, f"cannot write the cache shard {path}: {exc.strerror}") from exc
 
 
 def read_footer(path: Path) -> dict[str, Any]:
@@ -149,20 +157,40 @@ def read_footer(path: Path) -> dict[str, Any]:
             if size < _TAIL.size:
                 raise DataError(path, "", "truncated cache shard", "corrupt_cache")
             f.seek(size - _TAIL.size)
-            n, magic = _TAIL.unpack(f.read(_TAIL.size))
+            n, footer_crc, magic = _TAIL.unpack(f.read(_TAIL.size))
             if magic != MAGIC or n > size - _TAIL.size:
                 raise DataError(
                     path, "", "not a HOME-lab cache shard (bad footer)", "corrupt_cache"
                 )
             f.seek(size - _TAIL.size - n)
-            footer = pickle.loads(f.read(n))
+            raw = f.read(n)
     except OSError as exc:
         raise DataError(path, "", f"cannot read cache shard: {exc}", "corrupt_cache") from exc
+    if zlib.crc32(raw) != footer_crc:
+        raise DataError(path, "footer", f"checksum mismatch: {_REPAIR}", "corrupt_cache")
+    footer = pickle.loads(raw)
     if footer.get("version") != VERSION:
         raise DataError(
             path, "version", f"cache version {footer.get('version')}, expected {VERSION}"
         )
     return footer
+
+
+def verify_shard(path: Path) -> dict[str, Any]:
+    """The footer of a shard whose every record matches its checksum (reads the whole file);
+    raises DataError naming the shard and the first bad record otherwise."""
+    footer = read_footer(path)
+    offsets, crc = footer["offsets"], footer["crc"]
+    with open(path, "rb") as f:
+        for i in range(len(offsets) - 1):
+            if zlib.crc32(f.read(int(offsets[i + 1] - offsets[i]))) != crc[i]:
+                raise _bad_record(path, i, len(offsets) - 1)
+    return footer
+
+
+def _bad_record(path: Path, i: int, n: int) -> DataError:
+    return DataError(path, f"record {i}", f"checksum mismatch (record {i} of {n}): {_REPAIR}",
+                     "corrupt_cache")  # fmt: skip
 
 
 class ShardReader:
@@ -172,6 +200,7 @@ class ShardReader:
         self.path = Path(path)
         footer = read_footer(self.path)
         self.offsets: np.ndarray = footer["offsets"]  # seq ids are not kept: memory stays small
+        self.crc: np.ndarray = footer["crc"]
         self.stats: dict[str, Any] = footer["stats"]
         self._file: Any = None
         self._pid = -1
@@ -190,7 +219,10 @@ class ShardReader:
             self._pid = os.getpid()
         start, end = int(self.offsets[i]), int(self.offsets[i + 1])
         self._file.seek(start)
-        return self._file.read(end - start)
+        blob = self._file.read(end - start)
+        if zlib.crc32(blob) != self.crc[i]:
+            raise _bad_record(self.path, i, len(self))
+        return blob
 
     def get(self, i: int) -> AgentSample:
         return decode_sample(self.read(i))

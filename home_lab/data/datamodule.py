@@ -14,14 +14,16 @@ from home_lab.data.dataset import Augmentation, CachedSampleDataset, collate
 from home_lab.data.preprocess import OnError, SampleOptions, cache_dir_for, preprocess_split
 from home_lab.data.sampler import EpochSampler
 from home_lab.data.sources import SequenceSource
-from home_lab.processes import mp_context
+from home_lab.processes import die_with_parent, mp_context
 from home_lab.raster.rasterizer import Rasterizer
 
 
 def single_threaded_worker(worker_id: int) -> None:
-    """One OpenCV / torch thread per DataLoader worker: workers are the parallelism."""
+    """One OpenCV / torch thread per DataLoader worker: workers are the parallelism; the
+    worker dies with the training process (a kill -9 of it leaves no worker behind)."""
     cv2.setNumThreads(1)
     torch.set_num_threads(1)
+    die_with_parent(os.getppid())
 
 
 class HomeDataModule(L.LightningDataModule):
@@ -102,19 +104,23 @@ class HomeDataModule(L.LightningDataModule):
         return cache_dir_for(self.cache_root, self.splits[split], self.source, self.sample_options)
 
     def prepare_split(self, split: str) -> Path:
-        """Preprocess ``split`` if its cache is missing or incomplete; returns the cache dir."""
-        out = self.split_dir(split)
-        if not (out / "manifest.json").exists():
-            preprocess_split(
-                self.source,
-                self.splits[split],
-                self.cache_root,
-                self.sample_options,
-                shard_size=self.shard_size,
-                workers=self.preprocess_workers,
-                on_error=self.on_error,
-            )
-        return out
+        """Bring ``split``'s cache up to date with its source; returns the cache dir.
+
+        Runs every time: the cache must match its source, not merely exist. Shards whose
+        inputs are unchanged are reused after reading their footers (each record's checksum
+        is checked as training reads it), so an up-to-date cache costs a stat per file.
+        """
+        preprocess_split(
+            self.source,
+            self.splits[split],
+            self.cache_root,
+            self.sample_options,
+            shard_size=self.shard_size,
+            workers=self.preprocess_workers,
+            on_error=self.on_error,
+            verify=False,
+        )
+        return self.split_dir(split)
 
     def prepare_data(self) -> None:
         for split in ("train", "val"):

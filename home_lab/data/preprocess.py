@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 from collections import Counter
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -14,12 +15,12 @@ from typing import Any, Final, Literal
 from rich.console import Console
 from rich.progress import Progress
 
-from home_lab.data.cache import VERSION, encode_sample, read_footer, write_shard
+from home_lab.data.cache import VERSION, encode_sample, read_footer, verify_shard, write_shard
 from home_lab.data.errors import DataError
 from home_lab.data.sample import build_sample
 from home_lab.data.sources import SequenceSource
 from home_lab.io import write_json
-from home_lab.processes import folder_lock, mp_context
+from home_lab.processes import die_with_parent, folder_lock, mp_context
 from home_lab.types import AgentSample
 
 OnError = Literal["raise", "skip"]
@@ -75,6 +76,7 @@ def process_shard(
     source: SequenceSource, items: list[Path], out: Path, opts: SampleOptions, on_error: OnError
 ) -> dict[str, Any]:
     """Turn ``items`` into one shard at ``out``; returns the shard's statistics."""
+    inputs = fingerprint(items)  # before reading: an edit during the read redoes the shard
     blobs, ids = [], []
     skipped: Counter[str] = Counter()
     examples: list[str] = []
@@ -93,6 +95,8 @@ def process_shard(
     stats = {
         "first_item": items[0].name,
         "n_items": len(items),
+        "inputs": inputs,
+        "shared_inputs": fingerprint(source.shared_inputs()),
         "written": len(blobs),
         "skipped": dict(skipped),
         "examples": examples,
@@ -125,15 +129,35 @@ def _read_sample(source: SequenceSource, item: Path, opts: SampleOptions) -> Age
     return sample
 
 
-def _shard_done(path: Path, items: list[Path]) -> dict[str, Any] | None:
-    """The stats of an existing, whole shard made from the same items, else None."""
+def fingerprint(paths: Iterable[Path]) -> list[list[Any]]:
+    """``[name, size, mtime_ns]`` of each file (a folder: of each file in it), what a shard
+    records of its inputs: a file edited, added or removed since changes it."""
+    out: list[list[Any]] = []
+    for p in paths:
+        files = sorted(q for q in p.iterdir() if q.is_file()) if p.is_dir() else [p]
+        for f in files:
+            name = f"{p.name}/{f.name}" if f != p else f.name
+            try:
+                st = f.stat()
+                out.append([name, st.st_size, st.st_mtime_ns])
+            except OSError:
+                out.append([name, -1, -1])
+    return out
+
+
+def _shard_done(
+    path: Path, inputs: list[list[Any]], shared: list[list[Any]], verify: bool
+) -> dict[str, Any] | None:
+    """The stats of an existing, whole shard made from the same inputs (``inputs``: its
+    sequences' :func:`fingerprint`, ``shared``: the source's maps'), else None. ``verify``:
+    also check every record's checksum (reads the shard)."""
     if not path.exists():
         return None
     try:
-        stats = read_footer(path)["stats"]
+        stats = (verify_shard(path) if verify else read_footer(path))["stats"]
     except DataError:
         return None
-    same = stats.get("first_item") == items[0].name and stats.get("n_items") == len(items)
+    same = stats.get("inputs") == inputs and stats.get("shared_inputs") == shared
     return stats if same else None
 
 
@@ -146,8 +170,15 @@ def preprocess_split(
     workers: int = 1,
     on_error: OnError = "raise",
     console: Console | None = None,
+    verify: bool = True,
 ) -> Summary:
-    """Convert one split into cache shards; reruns do only the shards that are missing.
+    """Convert one split into cache shards; a rerun redoes only the shards that are missing,
+    corrupt, or whose inputs changed.
+
+    A shard is reused only if it is whole and its sequences' files and the source's shared
+    inputs (city maps) have the size and modification time they had when it was written, so
+    a fixed, added or removed file is read again, and the sequences it skipped are retried.
+    Shards beyond the split's new count are removed.
 
     Args:
         source: where sequences come from.
@@ -158,6 +189,8 @@ def preprocess_split(
         workers: processes (1 = in this process).
         on_error: ``raise`` stops at the first bad sequence; ``skip`` counts and goes on.
         console: where progress and the summary go.
+        verify: check every record's checksum of a shard before reusing it (reads the
+            cache; training skips it, since it checks each record as it reads it).
     """
     if on_error not in ("raise", "skip"):
         raise ValueError(f"on_error: expected 'raise' or 'skip', got {on_error!r}")
@@ -167,7 +200,7 @@ def preprocess_split(
     out_dir = cache_dir_for(cache_root, split, source, opts)
     with folder_lock(out_dir):  # jobs of one sweep share a cache: one writes, the rest reuse it
         return _preprocess_locked(
-            source, items, split, out_dir, opts, shard_size, workers, on_error, console
+            source, items, split, out_dir, opts, shard_size, workers, on_error, console, verify
         )
 
 
@@ -181,13 +214,17 @@ def _preprocess_locked(
     workers: int,
     on_error: OnError,
     console: Console | None,
+    verify: bool,
 ) -> Summary:
     out_dir.mkdir(parents=True, exist_ok=True)
     chunks = [items[i : i + shard_size] for i in range(0, len(items), shard_size)]
     paths = [out_dir / f"shard_{i:05d}.bin" for i in range(len(chunks))]
+    for stale in set(out_dir.glob("shard_*.bin")) - set(paths):  # the split has shrunk
+        stale.unlink()
+    shared = fingerprint(source.shared_inputs())
     stats: dict[int, dict[str, Any]] = {}
     for i, (p, chunk) in enumerate(zip(paths, chunks, strict=True)):
-        done = _shard_done(p, chunk)
+        done = _shard_done(p, fingerprint(chunk), shared, verify)
         if done is not None:
             stats[i] = done
     todo = [i for i in range(len(chunks)) if i not in stats]
@@ -220,7 +257,10 @@ def _process_shards(
         for k, (items, path) in enumerate(jobs):
             yield k, process_shard(source, items, path, opts, on_error)
         return
-    with ProcessPoolExecutor(max_workers=workers, mp_context=mp_context()) as pool:
+    pool = ProcessPoolExecutor(
+        workers, mp_context=mp_context(), initializer=die_with_parent, initargs=(os.getpid(),)
+    )
+    with pool:
         futs = {
             pool.submit(process_shard, source, items, path, opts, on_error): k
             for k, (items, path) in enumerate(jobs)

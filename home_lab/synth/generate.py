@@ -30,6 +30,7 @@ import numpy as np
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
 from home_lab.io import atomic_path
+from home_lab.processes import die_with_parent
 from home_lab.synth.oracle import REFERENCES, OracleWriter, rollouts
 from home_lab.synth.sequences import NUM_STEPS, simulate_batch, write_csv
 from home_lab.synth.traffic import warm_up
@@ -66,6 +67,11 @@ def _get_world(seed: int) -> SynthWorld:
         _WORLD = build_world(seed)
         warm_up(_WORLD.table)
     return _WORLD
+
+
+def _worker_init(seed: int, parent_pid: int) -> None:
+    die_with_parent(parent_pid)
+    _get_world(seed)
 
 
 def run_chunk(
@@ -109,7 +115,7 @@ def _results(
         return
     _get_world(seed)  # built (and the simulator kernel loaded) before the workers fork
     ctx = mp.get_context("fork" if os.name == "posix" else "spawn")
-    with ctx.Pool(workers, initializer=_get_world, initargs=(seed,)) as pool:
+    with ctx.Pool(workers, initializer=_worker_init, initargs=(seed, os.getpid())) as pool:
         yield from pool.imap(_star, tasks)
 
 

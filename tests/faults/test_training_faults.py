@@ -14,6 +14,7 @@ from pathlib import Path
 
 import pytest
 import torch
+from procs import alive, children
 
 REPO = Path(__file__).resolve().parents[2]
 pytestmark = pytest.mark.slow
@@ -35,8 +36,8 @@ def test_a_kill_mid_epoch_loses_minutes_and_the_resume_keeps_the_log(tmp_path: P
     world, run = tmp_path / "world", tmp_path / "run"
     args = [f"data.root={world}", f"hydra.run.dir={run}", "preset.world.n_train=400",
             "trainer.limit_train_batches=100", "preset.checkpoint_every_n_steps=5",
-            "trainer.log_every_n_steps=1"]  # fmt: skip
-    first = _train(args, start_new_session=True)
+            "trainer.log_every_n_steps=1", "preset.num_workers=2"]  # fmt: skip
+    first = _train(args)
     last = run / "checkpoints" / "last.ckpt"
     deadline = time.monotonic() + 300
     step = 0
@@ -47,8 +48,14 @@ def test_a_kill_mid_epoch_loses_minutes_and_the_resume_keeps_the_log(tmp_path: P
                 break
         time.sleep(0.2)
     assert first.poll() is None, (first.stdout.read() if first.stdout else "")[-3000:]
-    os.killpg(first.pid, signal.SIGKILL)  # the trainer and its DataLoader workers
+    workers = children(first.pid)
+    assert len(workers) >= 2, workers  # the DataLoader's
+    os.kill(first.pid, signal.SIGKILL)  # the trainer alone: its workers must follow it
     first.wait(30)
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline and alive(workers):
+        time.sleep(0.1)
+    assert not alive(workers), f"DataLoader workers outlived the trainer: {alive(workers)}"
     # what survives: a whole last.ckpt from mid-epoch (every 5 steps), no epoch-end checkpoint
     ckpt = torch.load(last, map_location="cpu", weights_only=True)
     assert ckpt["global_step"] % 5 == 0 and 10 <= ckpt["global_step"] < 100

@@ -51,6 +51,12 @@ class Argoverse1Source:
     def discover(self, split: str) -> list[Path]:
         return discover_split(self.root, split)
 
+    def shared_inputs(self) -> list[Path]:
+        """The files of ``map_dir`` (the city maps)."""
+        if not self.map_dir.is_dir():
+            return []
+        return sorted(p for p in self.map_dir.iterdir() if p.is_file())
+
     def load(self, item: Path) -> Scene:
         # train / val carry their futures; the test split may (the synthetic world's does)
         test = Path(item).parent.parent.name == SPLIT_DIRS["test"].split("/")[0]
@@ -101,6 +107,10 @@ class Argoverse2Source:
         from home_lab.data.sources.argoverse2 import discover_scenarios
 
         return discover_scenarios(self.root / split)
+
+    def shared_inputs(self) -> list[Path]:
+        """None: each scenario folder holds its own map (part of its inputs)."""
+        return []
 
     def load(self, item: Path) -> Scene:
         from home_lab.data.sources.argoverse2 import load_scenario

@@ -29,3 +29,7 @@ class SequenceSource(Protocol):
     def load(self, item: Path) -> Scene:
         """Read one sequence; raises DataError on bad input."""
         ...
+
+    def shared_inputs(self) -> list[Path]:
+        """Files every sequence is read with (city maps): a change to one redoes the cache."""
+        ...
