@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import shutil
 from collections.abc import Callable
 from pathlib import Path
 
@@ -34,3 +35,27 @@ def compose_config(tmp_path: Path) -> Compose:
         return out
 
     return _compose
+
+
+AV1_FIXTURE = Path(__file__).resolve().parent / "fixtures" / "av1"
+
+
+@pytest.fixture
+def av1_world(tmp_path: Path) -> Callable[[int], Path]:
+    """``av1_world(n)``: a copy of ``tests/fixtures/av1`` (in ``tmp_path / "av1"``) whose train
+    split holds ``n`` sequences: 1.csv and copies of it shifted 2 m a copy along the road."""
+
+    def make(n: int) -> Path:
+        root = tmp_path / "av1"
+        shutil.copytree(AV1_FIXTURE, root)
+        base = (root / "train/data/1.csv").read_text().splitlines()
+        for k in range(2, n + 1):
+            rows = [base[0]]
+            for line in base[1:]:
+                f = line.split(",")
+                f[3] = f"{float(f[3]) + 2.0 * k:.4f}"
+                rows.append(",".join(f))
+            (root / f"train/data/{k}.csv").write_text("\n".join(rows) + "\n")
+        return root
+
+    return make

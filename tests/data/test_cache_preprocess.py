@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import shutil
+from collections.abc import Callable
 from pathlib import Path
 
 import lightning as L
@@ -28,21 +29,6 @@ from home_lab.raster.rasterizer import Rasterizer
 from home_lab.types import Batch
 
 FIXTURE = Path(__file__).parents[1] / "fixtures" / "av1"
-
-
-def _world(tmp_path: Path, n: int) -> Path:
-    """The fixture with ``n`` train sequences: copies of 1.csv shifted along the road."""
-    root = tmp_path / "av1"
-    shutil.copytree(FIXTURE, root)
-    base = (root / "train/data/1.csv").read_text().splitlines()
-    for k in range(2, n + 1):
-        rows = [base[0]]
-        for line in base[1:]:
-            f = line.split(",")
-            f[3] = f"{float(f[3]) + 2.0 * k:.4f}"
-            rows.append(",".join(f))
-        (root / f"train/data/{k}.csv").write_text("\n".join(rows) + "\n")
-    return root
 
 
 def _source(root: Path) -> Argoverse1Source:
@@ -71,8 +57,10 @@ def test_encode_decode_round_trip() -> None:
         assert back.track_ids[0] == sample.track_ids[0] and back.heading == sample.heading
 
 
-def test_preprocess_parallel_equals_serial(tmp_path: Path) -> None:
-    root = _world(tmp_path, 7)
+def test_preprocess_parallel_equals_serial(
+    av1_world: Callable[[int], Path], tmp_path: Path
+) -> None:
+    root = av1_world(7)
     opts = SampleOptions(max_agents=8)
     a = preprocess_split(_source(root), "train", tmp_path / "c1", opts, shard_size=2, workers=1)
     b = preprocess_split(_source(root), "train", tmp_path / "c2", opts, shard_size=2, workers=2)
@@ -81,8 +69,10 @@ def test_preprocess_parallel_equals_serial(tmp_path: Path) -> None:
         assert p.read_bytes() == (Path(b.cache_dir) / p.name).read_bytes()
 
 
-def test_preprocess_skips_and_counts_bad_sequences(tmp_path: Path) -> None:
-    root = _world(tmp_path, 4)
+def test_preprocess_skips_and_counts_bad_sequences(
+    av1_world: Callable[[int], Path], tmp_path: Path
+) -> None:
+    root = av1_world(4)
     (root / "train/data/3.csv").write_text("TIMESTAMP,TRACK_ID\n1,2\n")
     bad = root / "train/data/4.csv"
     bad.write_text(bad.read_text().replace(",AGENT,", ",OTHERS,"))
@@ -93,10 +83,12 @@ def test_preprocess_skips_and_counts_bad_sequences(tmp_path: Path) -> None:
         preprocess_split(_source(root), "train", tmp_path / "c3", SampleOptions(), on_error="raise")
 
 
-def test_every_kind_of_bad_file_is_skipped_and_counted(tmp_path: Path) -> None:
+def test_every_kind_of_bad_file_is_skipped_and_counted(
+    av1_world: Callable[[int], Path], tmp_path: Path
+) -> None:
     """Binary garbage, a track beside the road but 150 m from any lane, and a reader failure
     nobody foresaw: each a counted skip under ``on_error=skip``, the split goes on."""
-    root = _world(tmp_path, 5)
+    root = av1_world(5)
     (root / "train/data/2.csv").write_bytes(b"TIMESTAMP,X\n" + bytes(range(128, 256)) * 4)
     lines = (root / "train/data/3.csv").read_text().splitlines()
     off = [lines[0]] + [",".join([*f[:4], f"{float(f[4]) - 150:.4f}", f[5]])
@@ -118,8 +110,10 @@ def test_every_kind_of_bad_file_is_skipped_and_counted(tmp_path: Path) -> None:
         preprocess_split(_source(root), "train", tmp_path / "c2", SampleOptions(), on_error="raise")
 
 
-def test_preprocess_resumes_after_interruption(tmp_path: Path) -> None:
-    root = _world(tmp_path, 5)
+def test_preprocess_resumes_after_interruption(
+    av1_world: Callable[[int], Path], tmp_path: Path
+) -> None:
+    root = av1_world(5)
     bad = root / "train/data/3.csv"
     good_text = bad.read_text()
     bad.write_text(good_text.replace(",AGENT,", ",OTHERS,"))
@@ -157,8 +151,8 @@ def test_truncated_shard_is_rejected(tmp_path: Path) -> None:
 
 
 @pytest.fixture
-def datamodule(tmp_path: Path) -> HomeDataModule:
-    root = _world(tmp_path, 6)
+def datamodule(av1_world: Callable[[int], Path], tmp_path: Path) -> HomeDataModule:
+    root = av1_world(6)
     shutil.copy(root / "train/data/2.csv", root / "val/data/2.csv")
     return HomeDataModule(
         source=_source(root),

@@ -10,6 +10,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -22,21 +23,6 @@ from home_lab.data.sources import Argoverse1Source
 
 FIXTURE = Path(__file__).parents[1] / "fixtures" / "av1"
 OPTS = SampleOptions(max_agents=8)
-
-
-def _world(tmp_path: Path, n: int) -> Path:
-    """The fixture with ``n`` train sequences: copies of 1.csv shifted along the road."""
-    root = tmp_path / "av1"
-    shutil.copytree(FIXTURE, root)
-    base = (root / "train/data/1.csv").read_text().splitlines()
-    for k in range(2, n + 1):
-        rows = [base[0]]
-        for line in base[1:]:
-            f = line.split(",")
-            f[3] = f"{float(f[3]) + 2.0 * k:.4f}"
-            rows.append(",".join(f))
-        (root / f"train/data/{k}.csv").write_text("\n".join(rows) + "\n")
-    return root
 
 
 def _run(root: Path, cache: Path, verify: bool = True):  # type: ignore[no-untyped-def]
@@ -52,9 +38,10 @@ def _flip(path: Path, offset: int) -> None:
 
 
 def test_a_flipped_bit_in_a_record_names_shard_and_record_and_a_rerun_replaces_it(
+    av1_world: Callable[[int], Path],
     tmp_path: Path,
 ) -> None:
-    root = _world(tmp_path, 4)
+    root = av1_world(4)
     first = _run(root, tmp_path / "c")
     shard = Path(first.cache_dir) / "shard_00001.bin"
     good = shard.read_bytes()
@@ -72,8 +59,10 @@ def test_a_flipped_bit_in_a_record_names_shard_and_record_and_a_rerun_replaces_i
     assert again.shards_reused == first.shards - 1 and shard.read_bytes() == good
 
 
-def test_a_flipped_bit_in_the_footer_is_caught(tmp_path: Path) -> None:
-    root = _world(tmp_path, 2)
+def test_a_flipped_bit_in_the_footer_is_caught(
+    av1_world: Callable[[int], Path], tmp_path: Path
+) -> None:
+    root = av1_world(2)
     shard = Path(_run(root, tmp_path / "c").cache_dir) / "shard_00000.bin"
     good = shard.read_bytes()
     _flip(shard, len(good) - 40)  # inside the footer pickle
@@ -82,8 +71,10 @@ def test_a_flipped_bit_in_the_footer_is_caught(tmp_path: Path) -> None:
     assert _run(root, tmp_path / "c").shards_reused == 0 and shard.read_bytes() == good
 
 
-def test_a_fixed_input_is_read_again_and_its_skip_retried(tmp_path: Path) -> None:
-    root = _world(tmp_path, 4)
+def test_a_fixed_input_is_read_again_and_its_skip_retried(
+    av1_world: Callable[[int], Path], tmp_path: Path
+) -> None:
+    root = av1_world(4)
     csv = root / "train/data/3.csv"
     fixed = csv.read_text()
     csv.write_text(fixed.replace(",AGENT,", ",OTHERS,"))
@@ -94,8 +85,10 @@ def test_a_fixed_input_is_read_again_and_its_skip_retried(tmp_path: Path) -> Non
     assert again.written == 4 and again.skipped == {} and again.shards_reused == 1
 
 
-def test_added_and_removed_inputs_change_the_cache(tmp_path: Path) -> None:
-    root = _world(tmp_path, 5)
+def test_added_and_removed_inputs_change_the_cache(
+    av1_world: Callable[[int], Path], tmp_path: Path
+) -> None:
+    root = av1_world(5)
     assert _run(root, tmp_path / "c").written == 5
     (root / "train/data/5.csv").unlink()
     (root / "train/data/4.csv").unlink()
@@ -107,8 +100,10 @@ def test_added_and_removed_inputs_change_the_cache(tmp_path: Path) -> None:
     assert grown.written == 4 and grown.shards_reused == 0  # every chunk moved by one
 
 
-def test_fixed_maps_redo_a_split_that_skipped_everything(tmp_path: Path) -> None:
-    root = _world(tmp_path, 3)
+def test_fixed_maps_redo_a_split_that_skipped_everything(
+    av1_world: Callable[[int], Path], tmp_path: Path
+) -> None:
+    root = av1_world(3)
     xml = next((root / "map_files").glob("*.xml"))
     good = xml.read_text()
     moved = re.sub(r'y="([0-9.]+)"', lambda m: f'y="{float(m.group(1)) + 150:.4f}"', good)
@@ -121,8 +116,10 @@ def test_fixed_maps_redo_a_split_that_skipped_everything(tmp_path: Path) -> None
 
 
 @pytest.mark.slow
-def test_a_kill_9_of_preprocessing_leaves_no_worker_and_no_corrupt_shard(tmp_path: Path) -> None:
-    root = _world(tmp_path, 60)
+def test_a_kill_9_of_preprocessing_leaves_no_worker_and_no_corrupt_shard(
+    av1_world: Callable[[int], Path], tmp_path: Path
+) -> None:
+    root = av1_world(60)
     cache = tmp_path / "c"
     code = (
         "import sys; from pathlib import Path; "
@@ -164,9 +161,9 @@ def small_disk(tmp_path: Path):  # type: ignore[no-untyped-def]
 
 
 def test_a_full_disk_names_the_shard_keeps_what_was_written_and_recovers(
-    tmp_path: Path, small_disk: Path
+    av1_world: Callable[[int], Path], tmp_path: Path, small_disk: Path
 ) -> None:
-    root = _world(tmp_path, 30)
+    root = av1_world(30)
     with pytest.raises(OSError, match="No space left on device") as info:
         _run(root, small_disk / "c")
     assert "cannot write the cache shard" in str(info.value)
