@@ -21,7 +21,6 @@ from home_lab.data.errors import DataError
 from home_lab.data.preprocess import SampleOptions, preprocess_split
 from home_lab.data.sources import Argoverse1Source
 
-FIXTURE = Path(__file__).parents[1] / "fixtures" / "av1"
 OPTS = SampleOptions(max_agents=8)
 
 
