@@ -170,6 +170,7 @@ def test_physical_options_are_in_metres(compose_config: Compose) -> None:
         assert cfg.raster.resolution_m / sampler.mr.upsample == 0.25
 
 
+@pytest.mark.faults
 def test_unknown_option_lists_the_choices(compose_config: Compose) -> None:
     with pytest.raises(MissingConfigException) as info:
         compose_config(["head=nonexistent"])

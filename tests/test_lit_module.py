@@ -186,6 +186,7 @@ def test_resume_continues_exactly(tmp_path: Path) -> None:
         torch.testing.assert_close(got[name], value, msg=name)
 
 
+@pytest.mark.faults
 def test_mismatched_checkpoint_is_a_clear_error(tmp_path: Path) -> None:
     module = lit(tiny_home())
     tr = trainer(1, tmp_path)

@@ -244,6 +244,7 @@ CASES = {
 
 
 @pytest.mark.parametrize("case", sorted(CASES), ids=sorted(CASES))
+@pytest.mark.faults
 def test_bad_csv(av1_copy: Path, maps: dict[str, Argoverse1Map], case: str) -> None:
     edit, field, reason = CASES[case]
     path = _edit_csv(av1_copy, edit)
@@ -253,6 +254,7 @@ def test_bad_csv(av1_copy: Path, maps: dict[str, Argoverse1Map], case: str) -> N
     assert info.value.reason == reason
 
 
+@pytest.mark.faults
 def test_binary_garbage_is_a_data_error(av1_copy: Path, maps: dict[str, Argoverse1Map]) -> None:
     path = av1_copy / "train" / "data" / "1.csv"
     path.write_bytes(b"TIMESTAMP,TRACK_ID\n" + bytes(range(128, 256)) * 8)
@@ -261,6 +263,7 @@ def test_binary_garbage_is_a_data_error(av1_copy: Path, maps: dict[str, Argovers
     assert str(path) in str(info.value) and info.value.reason == "unreadable"
 
 
+@pytest.mark.faults
 def test_each_split_gets_the_steps_it_promises(av1_copy: Path) -> None:
     """train / val must carry the whole future; test may have the observed 20 steps only (the
     official test) or all 50 (the synthetic world's test)."""
@@ -276,6 +279,7 @@ def test_each_split_gets_the_steps_it_promises(av1_copy: Path) -> None:
     assert source.load(discover_split(av1_copy, "test")[0]).timestamps.shape == (50,)
 
 
+@pytest.mark.faults
 def test_empty_split_folder(tmp_path: Path) -> None:
     (tmp_path / "val" / "data").mkdir(parents=True)
     with pytest.raises(DataError, match="holds no .csv"):
@@ -285,6 +289,7 @@ def test_empty_split_folder(tmp_path: Path) -> None:
 
 
 @pytest.mark.parametrize("victim", ["xml", "driveable", "se2"])
+@pytest.mark.faults
 def test_missing_or_corrupt_map(av1_copy: Path, victim: str) -> None:
     maps = av1_copy / "map_files"
     target = next(
@@ -299,6 +304,7 @@ def test_missing_or_corrupt_map(av1_copy: Path, victim: str) -> None:
         Argoverse1Map.load(maps, "MIA")
 
 
+@pytest.mark.faults
 def test_unknown_map_city() -> None:
     with pytest.raises(DataError, match="unknown city 'PIT'"):
         Argoverse1Map.load(FIXTURE / "map_files", "PIT")

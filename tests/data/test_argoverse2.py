@@ -465,6 +465,7 @@ BAD_INPUTS = {
 
 
 @pytest.mark.parametrize("case", list(BAD_INPUTS), ids=list(BAD_INPUTS))
+@pytest.mark.faults
 def test_bad_input_names_file_and_field(case: str, tmp_path: Path) -> None:
     breaker, field, reason = BAD_INPUTS[case]
     scenario = _copy_scenario(tmp_path)
@@ -478,6 +479,7 @@ def test_bad_input_names_file_and_field(case: str, tmp_path: Path) -> None:
     assert err.reason == reason, str(err)
 
 
+@pytest.mark.faults
 def test_empty_folder(tmp_path: Path) -> None:
     with pytest.raises(DataError, match="holds no scenario folders") as info:
         discover_scenarios(tmp_path)

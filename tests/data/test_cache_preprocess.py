@@ -69,6 +69,7 @@ def test_preprocess_parallel_equals_serial(
         assert p.read_bytes() == (Path(b.cache_dir) / p.name).read_bytes()
 
 
+@pytest.mark.faults
 def test_preprocess_skips_and_counts_bad_sequences(
     av1_world: Callable[[int], Path], tmp_path: Path
 ) -> None:
@@ -83,6 +84,7 @@ def test_preprocess_skips_and_counts_bad_sequences(
         preprocess_split(_source(root), "train", tmp_path / "c3", SampleOptions(), on_error="raise")
 
 
+@pytest.mark.faults
 def test_every_kind_of_bad_file_is_skipped_and_counted(
     av1_world: Callable[[int], Path], tmp_path: Path
 ) -> None:
@@ -110,6 +112,7 @@ def test_every_kind_of_bad_file_is_skipped_and_counted(
         preprocess_split(_source(root), "train", tmp_path / "c2", SampleOptions(), on_error="raise")
 
 
+@pytest.mark.faults
 def test_preprocess_resumes_after_interruption(
     av1_world: Callable[[int], Path], tmp_path: Path
 ) -> None:
@@ -136,6 +139,7 @@ def test_preprocess_resumes_after_interruption(
     assert len(ShardReader(out / "shard_00004.bin")) == 1
 
 
+@pytest.mark.faults
 def test_failed_shard_write_leaves_no_file(tmp_path: Path) -> None:
     blobs: list = [b"record", "not bytes"]  # the second write fails
     with pytest.raises(TypeError):
@@ -143,6 +147,7 @@ def test_failed_shard_write_leaves_no_file(tmp_path: Path) -> None:
     assert list(tmp_path.iterdir()) == []  # neither the shard nor its temporary file
 
 
+@pytest.mark.faults
 def test_truncated_shard_is_rejected(tmp_path: Path) -> None:
     p = tmp_path / "shard_00000.bin"
     p.write_bytes(b"\x00" * 40)
@@ -279,6 +284,7 @@ def test_epoch_sampler_under_lightnings_distributed_wrapper() -> None:
         assert sorted(idx) == list(range(10))  # disjoint and complete (10 = 2 x 5, no padding)
 
 
+@pytest.mark.faults
 def test_dataset_without_cache_says_what_to_do(tmp_path: Path) -> None:
     with pytest.raises(DataError, match="preprocess"):
         CachedSampleDataset(tmp_path, Rasterizer(size_px=32, resolution_m=1.0))

@@ -22,6 +22,7 @@ from home_lab.data.preprocess import SampleOptions, preprocess_split
 from home_lab.data.sources import Argoverse1Source
 
 OPTS = SampleOptions(max_agents=8)
+pytestmark = pytest.mark.faults
 
 
 def _run(root: Path, cache: Path, verify: bool = True):  # type: ignore[no-untyped-def]
@@ -174,3 +175,17 @@ def test_a_full_disk_names_the_shard_keeps_what_was_written_and_recovers(
     subprocess.run(["mount", "-o", "remount,size=4m", str(small_disk)], check=True)
     done = _run(root, small_disk / "c")
     assert done.written == 30 and done.shards_reused == len(whole)
+
+
+def test_no_input_file_is_ever_modified(av1_world: Callable[[int], Path], tmp_path: Path) -> None:
+    root = av1_world(4)
+    (root / "train/data/3.csv").write_bytes(b"\xff\xfe garbage")
+
+    def snapshot() -> dict[str, tuple[bytes, int]]:
+        return {str(p.relative_to(root)): (p.read_bytes(), p.stat().st_mtime_ns)
+                for p in sorted(root.rglob("*")) if p.is_file()}  # fmt: skip
+
+    before = snapshot()
+    s = _run(root, tmp_path / "c")
+    _run(root, tmp_path / "c", verify=False)
+    assert s.skipped == {"unreadable": 1} and snapshot() == before

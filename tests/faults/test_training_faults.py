@@ -17,7 +17,7 @@ import torch
 from procs import alive, children
 
 REPO = Path(__file__).resolve().parents[2]
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.faults]
 
 
 def _train(args: list[str], **kw: object) -> subprocess.Popen[str]:
@@ -111,3 +111,19 @@ def test_a_bad_checkpoint_on_resume_names_the_path_and_the_fault(
     assert run.returncode != 0
     assert expected in out and f"ckpt_path: {bad}" in out, out[-3000:]
     assert not (tmp_path / "resume" / "metrics.json").exists()  # nothing trained
+
+
+def test_a_diverging_run_stops_at_the_first_nan_and_keeps_the_good_checkpoints(
+    checkpoints: dict[str, Path],
+) -> None:
+    """A learning rate of 1e30 makes the loss NaN within a few steps, in the folder of a run
+    that trained well: NanGuard stops it naming the batch, and the good last.ckpt is kept."""
+    ckpt = checkpoints["heatmap"]
+    good = ckpt.read_bytes()
+    run = _train([f"data.root={checkpoints['world']}", f"hydra.run.dir={ckpt.parents[1]}",
+                  "model.optimizer.lr=1e30", "trainer.limit_train_batches=6"])  # fmt: skip
+    out, _ = run.communicate(timeout=600)
+    assert run.returncode != 0
+    assert "NonFiniteLossError: training loss is nan at epoch 0, batch" in out, out[-3000:]
+    assert "sequences ['" in out and f"checkpoints are in {ckpt.parent}" in out
+    assert ckpt.read_bytes() == good
