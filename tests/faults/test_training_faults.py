@@ -127,3 +127,23 @@ def test_a_diverging_run_stops_at_the_first_nan_and_keeps_the_good_checkpoints(
     assert "NonFiniteLossError: training loss is nan at epoch 0, batch" in out, out[-3000:]
     assert "sequences ['" in out and f"checkpoints are in {ckpt.parent}" in out
     assert ckpt.read_bytes() == good
+
+
+def test_tensorboard_keeps_the_first_runs_events_when_resumed(
+    checkpoints: dict[str, Path], tmp_path: Path
+) -> None:
+    world, run = checkpoints["world"], tmp_path / "tb"
+    args = [f"data.root={world}", f"hydra.run.dir={run}", "logger=tensorboard"]
+    first = _train(args)
+    out, _ = first.communicate(timeout=600)
+    assert first.returncode == 0, out[-3000:]
+    events = sorted((run / "tensorboard").glob("events.out.tfevents.*"))
+    kept = {p: p.read_bytes() for p in events}
+    ckpt = run / "checkpoints" / "last.ckpt"
+    resumed = _train([*args, f"ckpt_path={ckpt}", "preset.max_epochs=2"])
+    out, _ = resumed.communicate(timeout=600)
+    assert resumed.returncode == 0, out[-3000:]
+    after = sorted((run / "tensorboard").glob("events.out.tfevents.*"))
+    assert len(events) >= 1 and len(after) > len(events)
+    assert all(p.read_bytes() == data for p, data in kept.items())
+    assert len(_rows(run)) > 0
