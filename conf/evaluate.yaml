@@ -38,7 +38,7 @@ evaluation:
   calibration_binning: quantile   # quantile (equal-count bins) | uniform (equal-width on [0, 1])
   step_s: 0.1                 # time between future steps (fallback completion)
 submission:
-  format: null                # null | argoverse1 (h5) | argoverse2 (parquet)
+  format: null                # null | argoverse1 (h5, 30 steps) | argoverse2 (parquet, 60 steps)
   sampler: mr                 # which sampler label's forecasts go into it (e.g. fde_L4)
 
 hydra:

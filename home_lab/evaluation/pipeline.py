@@ -27,10 +27,12 @@ from home_lab.evaluation.submission import to_city, write_argoverse1, write_argo
 from home_lab.geometry import Grid
 from home_lab.io import atomic_path, write_json, write_text
 from home_lab.synth.oracle import load_oracle
+from home_lab.types import AV1_FUTURE_STEPS, AV2_FUTURE_STEPS
 from home_lab.version import code_version
 
 SPLITS = ("train", "val", "test")
-FORMATS = ("argoverse1", "argoverse2")
+#: submission format -> the future steps its official loader accepts
+FORMATS = {"argoverse1": AV1_FUTURE_STEPS, "argoverse2": AV2_FUTURE_STEPS}
 
 
 def _train_config(cfg: DictConfig, overrides: list[str]) -> Path | None:
@@ -125,7 +127,12 @@ def evaluate(cfg: DictConfig, overrides: list[str]) -> dict[str, Any]:
         raise ValueError(f"split: expected one of {SPLITS}, got {cfg.split!r}")
     fmt = cfg.submission.format
     if fmt is not None and fmt not in FORMATS:
-        raise ValueError(f"submission.format: expected null or one of {FORMATS}, got {fmt!r}")
+        raise ValueError(f"submission.format: expected null or one of {list(FORMATS)}, got {fmt!r}")
+    if fmt is not None and int(cfg.data.num_future) != FORMATS[fmt]:
+        raise ValueError(
+            f"submission.format={fmt}: its loader takes {FORMATS[fmt]} future steps, but this "
+            f"data set's forecasts have data.num_future = {cfg.data.num_future}"
+        )
     source = cfg.get("calibration_from")
     fitted = None if source is None else load_calibration_fit(source)  # fail before the pass
     OmegaConf.set_struct(cfg, False)

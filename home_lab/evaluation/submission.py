@@ -24,6 +24,7 @@ import numpy as np
 import pandas as pd
 
 from home_lab.io import atomic_path
+from home_lab.types import AV1_FUTURE_STEPS, AV2_FUTURE_STEPS
 
 AV1_DATASET: Final = "argoverse_forecasting"
 
@@ -44,9 +45,20 @@ def normalised(prob: np.ndarray, path: Path) -> np.ndarray:
     return np.where(total > 0, p / np.where(total > 0, total, 1.0), 1.0 / p.shape[1])
 
 
-def _check(traj: np.ndarray, prob: np.ndarray, ids: Sequence[str], path: Path) -> None:
+def _check(
+    traj: np.ndarray, prob: np.ndarray, ids: Sequence[str], path: Path, steps: int, name: str
+) -> None:
+    """What the official loader of ``name`` would reject, refused before anything is written:
+    the layout, a horizon other than ``steps``, non-finite values, duplicate ids."""
     if traj.ndim != 4 or traj.shape[-1] != 2:
         raise ValueError(f"{path}: trajectories must be (N, K, T, 2), got {traj.shape}")
+    if traj.shape[2] != steps:
+        raise ValueError(
+            f"{path}: {name} forecasts have {steps} future steps ({steps / 10:g} s at 10 Hz); "
+            f"these have {traj.shape[2]}: evaluate a model trained for {name}'s horizon"
+        )
+    if not (np.isfinite(traj).all() and np.isfinite(prob).all()):
+        raise ValueError(f"{path}: the trajectories or probabilities hold NaN or inf")
     if prob.shape != traj.shape[:2] or len(ids) != traj.shape[0]:
         raise ValueError(
             f"{path}: need (N, K) = {traj.shape[:2]} probabilities and N = {traj.shape[0]} "
@@ -68,7 +80,7 @@ def write_argoverse1(
         prob: (N, K) probabilities (renormalised per sequence here).
     """
     path = Path(path)
-    _check(traj_city, prob, seq_ids, path)
+    _check(traj_city, prob, seq_ids, path, AV1_FUTURE_STEPS, "Argoverse 1")
     try:
         ids = np.array([int(s) for s in seq_ids], np.float64)
     except ValueError as err:
@@ -103,7 +115,7 @@ def write_argoverse2(
         prob: (N, K) probabilities (renormalised per scenario here).
     """
     path = Path(path)
-    _check(traj_city, prob, scenario_ids, path)
+    _check(traj_city, prob, scenario_ids, path, AV2_FUTURE_STEPS, "Argoverse 2")
     if len(track_ids) != len(scenario_ids):
         raise ValueError(f"{path}: {len(track_ids)} track ids for {len(scenario_ids)} scenarios")
     n, k, _, _ = traj_city.shape

@@ -170,14 +170,11 @@ def test_test_split_submissions(trained: tuple[Path, Path]) -> None:
         assert len(mine) == 6 * 30 and mine[::30, 3].sum() == pytest.approx(1.0)
         first = mine[::30, 1:3]  # first future point of every trajectory, city frame
         assert np.linalg.norm(first - pos, axis=-1).max() < 5.0
-    run_eval(root, "sub2", [*base, "submission.format=argoverse2"])
-    df = pd.read_parquet(root / "sub2" / "submission_av2.parquet")
-    assert len(df) == 18 and set(df.scenario_id) == set(start)
-    assert np.allclose(df.groupby("scenario_id").probability.sum(), 1.0)
-    for sid, group in df.groupby("scenario_id"):
-        x0 = np.array([t[0] for t in group.predicted_trajectory_x])
-        y0 = np.array([t[0] for t in group.predicted_trajectory_y])
-        assert np.hypot(x0 - start[sid][0], y0 - start[sid][1]).max() < 5.0
+    # an Argoverse 2 submission needs 60-step forecasts (av2-api ChallengeSubmission): refused
+    # before the evaluation pass, and nothing is written
+    with pytest.raises(ValueError, match=r"argoverse2: its loader takes 60 future steps"):
+        run_eval(root, "sub2", [*base, "submission.format=argoverse2"])
+    assert not (root / "sub2" / "submission_av2.parquet").exists()
 
 
 def test_constant_velocity_and_bad_options(trained: tuple[Path, Path]) -> None:

@@ -71,3 +71,30 @@ def test_argoverse2_parquet_round_trip(tmp_path: Path) -> None:
         y = np.stack(mine.predicted_trajectory_y.to_numpy())
         np.testing.assert_allclose(np.stack([x, y], -1), traj[i])
     np.testing.assert_allclose(df.probability[6:], 1 / 6)
+
+
+@pytest.mark.faults
+@pytest.mark.parametrize(
+    ("writer", "steps", "wrong"), [("av1", 30, 60), ("av2", 60, 30), ("av2", 60, 50)]
+)
+def test_a_forecast_the_official_loader_would_reject_is_refused(
+    tmp_path: Path, writer: str, steps: int, wrong: int
+) -> None:
+    """The official AV2 loader wants (K, 60, 2) per track (av2-api ChallengeSubmission), the
+    AV1 one 30 steps: another horizon, or NaN, is refused and nothing is written."""
+    path = tmp_path / "sub"
+
+    def write(traj: np.ndarray, prob: np.ndarray) -> Path:
+        if writer == "av1":
+            return write_argoverse1(path, ["1", "2"], traj, prob)
+        return write_argoverse2(path, ["s-a", "s-b"], ["11", "22"], traj, prob)
+
+    traj, prob, _ = forecasts(2, 6, wrong)
+    with pytest.raises(ValueError, match=f"have {steps} future steps.*these have {wrong}"):
+        write(traj, prob)
+    traj, prob, _ = forecasts(2, 6, steps)
+    traj[1, 2, 5, 0] = np.nan
+    with pytest.raises(ValueError, match="NaN or inf"):
+        write(traj, prob)
+    assert not path.exists() and list(tmp_path.iterdir()) == []
+    assert write(*forecasts(2, 6, steps)[:2]).is_file()
