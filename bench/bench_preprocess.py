@@ -121,6 +121,14 @@ def main() -> None:
         summary = preprocess_split(source, "train", root / "cache", SampleOptions(), workers=1)
         pre_s = time.perf_counter() - t0
 
+        rerun = {}
+        for verify in (False, True):  # an up-to-date cache: what training pays at each start
+            t0 = time.perf_counter()
+            again = preprocess_split(source, "train", root / "cache", SampleOptions(),
+                                     workers=1, verify=verify)  # fmt: skip
+            rerun[verify] = time.perf_counter() - t0
+            assert again.shards_reused == again.shards
+
         reader = ShardReader(next(Path(summary.cache_dir).glob("shard_*.bin")))
         t0 = time.perf_counter()
         for i in range(len(reader)):
@@ -133,6 +141,9 @@ def main() -> None:
         print(f"{'preprocess (read+sample+encode), seq/s/core':<42} {n / pre_s:>12.0f}")
         print(f"{'cache size, KB/sample':<42} {summary.bytes / n / 1024:>12.1f}")
         print(f"{'cache item decode, ms':<42} {load_ms:>12.3f}")
+        for verify, label in ((False, "training's check"), (True, "+ every checksum")):
+            rate = len(files) / rerun[verify]
+            print(f"{'up-to-date rerun, ' + label + ', seq/s':<42} {rate:>12.0f}")
 
 
 if __name__ == "__main__":
