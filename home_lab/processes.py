@@ -15,6 +15,7 @@ import signal
 import sys
 from multiprocessing.context import BaseContext
 from pathlib import Path
+from typing import Any
 
 from filelock import FileLock
 
@@ -40,17 +41,28 @@ def folder_lock(folder: Path) -> FileLock:
 _PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
 
+def _load_prctl() -> Any:
+    """libc's ``prctl``, looked up once in the parent: a child forked from a process with
+    threads must not ``dlopen`` (another thread may have held the loader's lock at the fork,
+    and the child would wait for it forever)."""
+    if sys.platform != "linux":
+        return None
+    try:
+        return ctypes.CDLL(None, use_errno=True).prctl
+    except (OSError, AttributeError):
+        return None
+
+
+_PRCTL = _load_prctl()
+
+
 def die_with_parent(parent_pid: int) -> None:
     """Ask the kernel to kill this process when its parent dies (Linux ``prctl``), so that
-    a ``kill -9`` of a preprocessing or generation run leaves no worker behind; a no-op
-    elsewhere. ``parent_pid``: the parent as the worker was started, to catch a parent that
-    died before the request."""
-    if sys.platform != "linux":
+    a ``kill -9`` of a preprocessing, generation or training run leaves no worker behind; a
+    no-op elsewhere. ``parent_pid``: the parent as the worker was started, to catch a parent
+    that died before the request."""
+    if _PRCTL is None:
         return
-    try:
-        libc = ctypes.CDLL(None, use_errno=True)
-        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
-    except (OSError, AttributeError):  # no libc prctl: the worker still ends with its queue
-        return
+    _PRCTL(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
     if os.getppid() != parent_pid:
         os._exit(1)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import warnings
 from pathlib import Path
 
 import cv2
@@ -99,6 +100,7 @@ class HomeDataModule(L.LightningDataModule):
         if max_train_samples is not None and max_train_samples < 1:
             raise ValueError(f"max_train_samples: expected >= 1 or None, got {max_train_samples}")
         self.max_train_samples = max_train_samples
+        self._resume_at: tuple[int, int, int] | None = None
 
     def split_dir(self, split: str) -> Path:
         return cache_dir_for(self.cache_root, self.splits[split], self.source, self.sample_options)
@@ -177,7 +179,37 @@ class HomeDataModule(L.LightningDataModule):
         )
 
     def train_dataloader(self) -> DataLoader:
-        return self.loader("train", train=True)
+        loader = self.loader("train", train=True)
+        if self._resume_at is not None:  # a checkpoint from mid-epoch: go on where it stopped
+            epoch, batches, world = self._resume_at
+            sampler = loader.sampler
+            assert isinstance(sampler, EpochSampler)
+            # Lightning makes its first iterator before it sets the epoch, and resuming
+            # mid-epoch it trains on that one: it must already hold the resumed epoch's order
+            sampler.set_epoch(epoch)
+            sampler.resume(epoch, min(batches * self.batch_size * world, len(sampler)))
+            self._resume_at = None
+        return loader
+
+    def state_dict(self) -> dict[str, int]:
+        """What a checkpoint keeps of the data: where in its epoch training is (Lightning
+        calls this when it saves one)."""
+        trainer = getattr(self, "trainer", None)
+        if trainer is None:
+            return {}
+        done = trainer.fit_loop.epoch_loop.batch_progress.current.processed
+        if not 0 < done < trainer.num_training_batches:
+            return {}  # at an epoch's end (or before its start) the next epoch is whole
+        return {"epoch": trainer.current_epoch, "batches_done": done,
+                "world_size": trainer.world_size}  # fmt: skip
+
+    def load_state_dict(self, state: dict[str, int]) -> None:
+        """Lightning calls this when it resumes from a checkpoint, before the loaders exist."""
+        if "batches_done" in state:
+            self._resume_at = (state["epoch"], state["batches_done"], state["world_size"])
+            # Lightning warns that a plain DataLoader cannot resume mid-epoch: this one does
+            warnings.filterwarnings("ignore", message="You're resuming from a checkpoint that "
+                                    "ended before the epoch ended")  # fmt: skip
 
     def val_dataloader(self) -> DataLoader:
         return self.loader("val")

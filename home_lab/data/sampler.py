@@ -12,6 +12,11 @@ Under DDP with ``use_distributed_sampler=True`` (Lightning's default) Lightning 
 sampler in its ``DistributedSamplerWrapper``, which forwards ``set_epoch`` and gives each rank
 a disjoint share of the pairs; every rank must then use the same ``seed`` (the datamodule's
 default, Lightning's ``PL_GLOBAL_SEED``, is the same on every rank).
+
+A run resumed from a checkpoint written mid-epoch (``preset.checkpoint_every_n_steps``) goes
+on where it stopped: the datamodule saves how many batches of the epoch were done, and
+:meth:`EpochSampler.resume` leaves out the samples they held (Lightning would otherwise
+start the epoch's order again, training twice on its first batches and never on its last).
 """
 
 from __future__ import annotations
@@ -45,13 +50,23 @@ class EpochSampler(Sampler[tuple[int, int]]):
         self.seed = seed
         self.shuffle = shuffle
         self.epoch = 0
+        self._skip: tuple[int, int] | None = None
 
     def set_epoch(self, epoch: int) -> None:
         """Select the epoch whose order and tags the next iteration yields."""
         self.epoch = int(epoch)
+        if self._skip is not None and self._skip[0] != self.epoch:
+            self._skip = None  # the resumed epoch is over: the next ones are whole
+
+    def resume(self, epoch: int, done: int) -> None:
+        """Iterations of ``epoch`` leave out its first ``done`` pairs, those a run killed
+        mid-epoch had trained on (until :meth:`set_epoch` selects another epoch)."""
+        if not 0 <= done <= self.num_samples:
+            raise ValueError(f"done: expected 0..{self.num_samples}, got {done}")
+        self._skip = (int(epoch), int(done))
 
     def __len__(self) -> int:
-        return self.num_samples
+        return self.num_samples  # a resumed epoch too: Lightning counts its batches from it
 
     def __iter__(self) -> Iterator[tuple[int, int]]:
         n = self.num_samples
@@ -59,4 +74,6 @@ class EpochSampler(Sampler[tuple[int, int]]):
             order = np.random.default_rng([self.seed, self.epoch]).permutation(n).tolist()
         else:
             order = list(range(n))
+        if self._skip is not None and self._skip[0] == self.epoch:
+            order = order[self._skip[1] :]
         return ((self.epoch, i) for i in order)
