@@ -11,7 +11,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from home_lab.reporting.cells import evaluations, sampler_order, units
-from home_lab.reporting.collect import RunRecord
+from home_lab.reporting.collect import RunRecord, short_path
 
 KEYS = ("p_minFDE_6", "brier_minFDE_6")
 
@@ -45,7 +45,7 @@ def calibration_lines(records: Sequence[RunRecord]) -> list[str]:
     m = ev.metrics
     lines = [
         f"From `{ev.label()}/metrics.json` ({m.get('split', '?')} split), probabilities "
-        f"calibrated with the powers fitted on `{m.get('calibration_from') or '?'}` "
+        f"calibrated with the powers fitted on `{short_path(m.get('calibration_from') or '?')}` "
         "(p_k^a / sum_j p_j^a, a by the NLL of the best mode).",
         "",
         "| sampler | power a | " + " | ".join(f"{k} raw -> calibrated" for k in KEYS) + " |",

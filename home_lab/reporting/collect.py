@@ -81,10 +81,16 @@ class RunRecord:
 
     def label(self) -> str:
         """A short name: the directory relative to the working directory when possible."""
-        try:
-            return str(self.path.resolve().relative_to(Path.cwd().resolve()))
-        except ValueError:
-            return str(self.path)
+        return short_path(self.path)
+
+
+def short_path(path: str | Path) -> str:
+    """``path`` relative to the working directory when it lies under it, else as given (a
+    report names its runs the same way whether a command gave them absolute or not)."""
+    try:
+        return str(Path(path).resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(path)
 
 
 def _read_json(path: Path) -> dict[str, Any]:
