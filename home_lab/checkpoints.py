@@ -91,10 +91,21 @@ def read_checkpoint(path: str | Path, field: str = "ckpt_path") -> dict[str, Any
     return ckpt
 
 
-def load_checkpoint(module: nn.Module, path: str | Path, field: str = "ckpt_path") -> nn.Module:
-    """Load the weights of ``path`` into ``module`` after checking that they fit; eval mode."""
+def check_checkpoint(
+    module: nn.Module, path: str | Path, field: str = "ckpt_path"
+) -> dict[str, Any]:
+    """Read ``path`` (:func:`read_checkpoint`) and check that it fits ``module``; every error
+    names ``field`` and the path."""
     ckpt = read_checkpoint(path, field)
     net = getattr(module, "net", module)
-    check_state_dict(ckpt, module.state_dict(), describe(net))
-    module.load_state_dict(ckpt["state_dict"])
+    try:
+        check_state_dict(ckpt, module.state_dict(), describe(net))
+    except ValueError as err:
+        raise ValueError(f"{field}: {path}: {err}") from None
+    return ckpt
+
+
+def load_checkpoint(module: nn.Module, path: str | Path, field: str = "ckpt_path") -> nn.Module:
+    """Load the weights of ``path`` into ``module`` after checking that they fit; eval mode."""
+    module.load_state_dict(check_checkpoint(module, path, field)["state_dict"])
     return module.eval()

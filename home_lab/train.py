@@ -19,7 +19,7 @@ from hydra.core.hydra_config import HydraConfig
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
-from home_lab.checkpoints import check_state_dict, describe, read_checkpoint
+from home_lab.checkpoints import check_checkpoint
 from home_lab.config import CONFIG_DIR
 from home_lab.io import write_json, write_text
 
@@ -53,11 +53,7 @@ def train(cfg: DictConfig, overrides: list[str] | None = None) -> dict[str, Any]
         write_text(run_dir / "config.yaml", OmegaConf.to_yaml(cfg, resolve=True))
     trainable = any(p.requires_grad for p in module.parameters())
     if cfg.ckpt_path is not None:  # a truncated or foreign checkpoint: say so before training
-        net, ckpt = getattr(module, "net", module), read_checkpoint(cfg.ckpt_path)
-        try:
-            check_state_dict(ckpt, module.state_dict(), describe(net))
-        except ValueError as err:
-            raise ValueError(f"ckpt_path: {cfg.ckpt_path}: {err}") from None
+        check_checkpoint(module, cfg.ckpt_path)
     if trainable:
         trainer.fit(module, datamodule=datamodule, ckpt_path=cfg.ckpt_path)
     best = getattr(trainer.checkpoint_callback, "best_model_path", "") if trainable else ""

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import hashlib
+import re
 from collections.abc import Callable
 from pathlib import Path
 
@@ -12,6 +12,7 @@ from hydra.errors import MissingConfigException
 from hydra.utils import instantiate
 from omegaconf import DictConfig
 
+from home_lab.config import run_id
 from home_lab.data.datamodule import HomeDataModule
 from home_lab.data.preprocess import SampleOptions
 from home_lab.models.forecasts import KINDS
@@ -81,9 +82,12 @@ def test_logger_options(
 def test_the_wandb_run_is_named_by_its_run_folder(compose_config: Compose) -> None:
     """Resuming into a run folder continues its W&B run; another folder is another run."""
     cfg = compose_config(["logger=wandb"])
-    expected = hashlib.sha1(str(Path(cfg.run_dir).resolve()).encode()).hexdigest()[:12]
-    assert cfg.logger.wandb.id == expected and cfg.logger.wandb.resume == "allow"
+    run = Path(cfg.run_dir)
+    assert cfg.logger.wandb.id == run_id(str(run)) and cfg.logger.wandb.resume == "allow"
     assert cfg.logger.csv._target_ == "home_lab.loggers.AppendingCSVLogger"
+    assert re.fullmatch(r"[0-9a-f]{12}", run_id(str(run)))
+    assert run_id(str(run / "x" / "..")) == run_id(str(run))  # the folder, however spelt
+    assert run_id(str(run.parent / "other")) != run_id(str(run))
 
 
 @pytest.mark.parametrize("head", options("head"))
