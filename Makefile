@@ -46,7 +46,8 @@ bench: setup
 	$(PY) -m bench
 
 # make demo: the demo world (generated on first use) -> HOME and the constant-velocity baseline
-# -> every sampler on val (fits the probability calibration) and on the test split (applies it),
+# -> every sampler on val (fits the probability calibration, chooses KMeans' heatmap power) and
+# on the test split (applies both),
 # with the checkpoint chosen on val -> reports/demo/.
 # Each line is a command a user can run alone.
 DEMO       := runs/demo
@@ -54,8 +55,8 @@ AV2_SAMPLE := tests/fixtures/av2_sample/0a1e6f0a-1817-4a98-b02e-db8c9327d151
 demo: setup
 	$(PY) -m home_lab.train preset=demo hydra.run.dir=$(DEMO)/home
 	$(PY) -m home_lab.train preset=demo model=constant_velocity hydra.run.dir=$(DEMO)/constant_velocity
-	$(PY) -m home_lab.evaluate ckpt_path=$(DEMO)/home split=val sampler=all hydra.run.dir=$(DEMO)/calibrate
-	$(PY) -m home_lab.evaluate ckpt_path=$(DEMO)/home split=test sampler=all calibration_from=$(DEMO)/calibrate hydra.run.dir=$(DEMO)/evaluate
+	$(PY) -m home_lab.evaluate ckpt_path=$(DEMO)/home split=val sampler=all sampler.kmeans_power=fit hydra.run.dir=$(DEMO)/calibrate
+	$(PY) -m home_lab.evaluate ckpt_path=$(DEMO)/home split=test sampler=all sampler.kmeans_power=fit calibration_from=$(DEMO)/calibrate hydra.run.dir=$(DEMO)/evaluate
 	$(PY) -m home_lab.report runs=$(DEMO) out=reports/demo qualitative_scene=$(AV2_SAMPLE)
 
 # Every table and figure of the paper and the Argoverse 2 table: sweeps -> evaluation ->

@@ -3,6 +3,8 @@
 #   python -m home_lab.evaluate ckpt_path=RUN/checkpoints/last.ckpt sampler=all
 #   python -m home_lab.evaluate ckpt_path=RUN completion_ckpt=COMPLETION_RUN split=test
 #   python -m home_lab.evaluate ckpt_path=... split=test submission.format=argoverse1
+#   python -m home_lab.evaluate ckpt_path=RUN split=val sampler.kmeans_power=fit hydra.run.dir=VAL
+#   python -m home_lab.evaluate ckpt_path=RUN split=test sampler.kmeans_power=fit calibration_from=VAL
 # It composes the training config (same groups: data=, raster=, model=, head=, preset=, ...);
 # the training run's config.yaml next to the checkpoint, when present, supplies the data,
 # raster and model sections (train_config: auto), except those set on the command line. Writes <run dir>/metrics.json (and calibration.png, predictions.npz,
@@ -36,6 +38,7 @@ evaluation:
   calibration_label: mr       # sampler whose endpoints the calibration uses
   calibration_bins: 10
   calibration_binning: quantile   # quantile (equal-count bins) | uniform (equal-width on [0, 1])
+  kmeans_power_candidates: [1.0, 1.25, 1.5, 2.0, 2.5, 3.0, 4.0]   # tried by sampler.kmeans_power=fit
   step_s: 0.1                 # time between future steps (fallback completion)
 submission:
   format: auto                # auto: the data set's format (Argoverse 1 h5 | Argoverse 2 parquet),

@@ -24,8 +24,10 @@ the others go on, the report then marks its cells missing and says why):
 3. ``python -m home_lab.evaluate ckpt_path=<ckpt> split=<split> sampler=all completion_ckpt=...``
    on every trained job (one network pass, every sampler, the oracle on the synthetic world),
    with the protocol of :data:`PROTOCOL`: on the synthetic world the checkpoint chosen on val
-   scored on test, after an evaluation on val that fits the probability calibration applied
-   on test (``calibration_from``); on Argoverse the paper's last checkpoint scored on val;
+   scored on test, after an evaluation on val that fits the probability calibration and
+   chooses KMeans' heatmap power (``sampler.kmeans_power=fit``), both applied on test
+   (``calibration_from``); on Argoverse the paper's last checkpoint scored on val, KMeans at
+   the paper's power 1;
 4. ``python -m home_lab.report runs=<sweep dir> out=<out>``.
 
 Everything goes under ``work`` (default ``multirun/reproduce/<scale>-<data>``), the log of
@@ -189,12 +191,12 @@ def main(a: DictConfig) -> None:
         for job in [] if a.dry_run else trained_jobs(sweep_dir):
             name, ckpt = f"{sweep}-{job.name}", f"ckpt_path={checkpoint_of(job, which)}"
             calibrated = []
-            if split == "test":  # the calibration is fitted on val and applied on test
-                cal_dir = work / "calibrate" / name
+            if split == "test":  # the calibration and KMeans' power are chosen on val
+                cal_dir, fit = work / "calibrate" / name, "sampler.kmeans_power=fit"
                 if step(f"calibrate-{name}", ["home_lab.evaluate", ckpt, "split=val",
-                        "sampler=all", f"hydra.run.dir={cal_dir}", *completion],
+                        "sampler=all", fit, f"hydra.run.dir={cal_dir}", *completion],
                         logs, a.dry_run) and _has_calibration_fit(cal_dir):  # fmt: skip
-                    calibrated = [f"calibration_from={cal_dir}"]  # (K = 1 has nothing to fit)
+                    calibrated = [fit, f"calibration_from={cal_dir}"]  # (K = 1: nothing to fit)
             ok &= step(f"evaluate-{name}", ["home_lab.evaluate", ckpt, f"split={split}",
                        "sampler=all", f"hydra.run.dir={work / 'evaluate' / name}",
                        *calibrated, *completion], logs, a.dry_run)  # fmt: skip

@@ -190,8 +190,17 @@ def test_reproduce_runs_end_to_end(tmp_path: Path) -> None:
         assert m["split"] == "test" and m["num_labelled"] > 0  # the synthetic world's protocol
         cal = tmp_path / "work" / "calibrate" / path.parent.name  # fitted on val, applied here
         assert m["calibration_from"] == str(cal)
-        assert json.loads((cal / "metrics.json").read_text())["split"] == "val"
+        val = json.loads((cal / "metrics.json").read_text())
+        assert val["split"] == "val"
+        if m["model"] == "regression":  # no heatmap: KMeans' power has nothing to act on
+            assert m["kmeans_power_fit"] is None and val["kmeans_power_fit"] is None
+        else:  # KMeans' power chosen on val, applied here
+            power = val["kmeans_power_fit"]["power"]
+            assert m["kmeans_power_fit"] == {"power": power, "from": str(cal)}
+            assert m["sampler_config"]["kmeans_power"] == power
     text = (tmp_path / "reports" / "README.md").read_text()
+    assert "KMeans weighs the pixels by heatmap^" in text and "the power chosen on val" in text
+    assert "KMeans' heatmap power, chosen on" in text  # the val scores behind it
     assert "Scored on: the test split (the checkpoint chosen on val)" in text
     assert "No calibrated evaluation" not in text
     cv = json.loads((tmp_path / "work" / "constant_velocity" / "metrics.json").read_text())

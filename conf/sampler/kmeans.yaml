@@ -4,6 +4,9 @@ k: 6
 resolution_m: ${raster.resolution_m}
 iterations: 10
 radius_m: 1.8
-power: 1.0                   # pixels weighted by heatmap^power (1: the paper's; > 1 sharpens)
-# (our heatmaps keep 13-30% background mass: on the 4-epoch medium model's test split KMeans
-#  MR_6 is 57.3% at power 1, 11.4% at 2, 7.4% at 3; the MR sampler's is 5.8%)
+power: 1.0                   # pixels weighted by heatmap^power: 1 the paper's; a number; or fit:
+                             # chosen on val (evaluate split=val: the lowest KMeans MR_6 among
+                             # evaluation.kmeans_power_candidates), applied on test by calibration_from
+# (our heatmaps keep 13-30% background mass, which pulls the centroids off the modes: on the
+#  4-epoch medium model's test split KMeans MR_6 is 57.3% at power 1, 11.4% at 2, 7.4% at 3;
+#  the MR sampler's is 5.8%)

@@ -6,7 +6,9 @@ the data set (``argoverse1`` | ``argoverse2``, :mod:`home_lab.metrics.rules`), a
 sampler label under those rules, the K = 1 and K = 6 metrics, brier-minFDE at K = 6 (and
 p-minADE / p-minFDE under Argoverse 1 rules), and ``MR_k`` / ``minFDE_k`` for k = 1..10; on
 the synthetic worlds, the same for their oracle (``oracle``) and observable reference
-(``observable``, :mod:`home_lab.synth.oracle`); the calibration table and the endpoint NLL.
+(``observable``, :mod:`home_lab.synth.oracle`); the calibration table and the endpoint NLL;
+``kmeans_power_fit`` where ``sampler.kmeans_power=fit`` chose KMeans' heatmap power
+(:mod:`home_lab.evaluation.kmeans_fit`).
 A split whose samples have no future is not scored; ``submission.format=auto`` writes the
 data set's submission file for it. See :mod:`home_lab.evaluation.runner` for what is
 computed and :meth:`home_lab.samplers.Sampler.sample_sets` for how the two K of each sampler

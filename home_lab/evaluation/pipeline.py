@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
@@ -14,6 +15,14 @@ from torch.utils.data import DataLoader
 from home_lab.evaluation.calibration import reliability_figure
 from home_lab.evaluation.calibration_map import load_calibration_fit
 from home_lab.evaluation.completion import Completion
+from home_lab.evaluation.kmeans_fit import (
+    CANDIDATES,
+    FIT,
+    KMeansPowerFit,
+    load_kmeans_power_fit,
+    power_key,
+    resolve_kmeans_power,
+)
 from home_lab.evaluation.oracle import OracleForecaster
 from home_lab.evaluation.runner import EvalResult, Evaluator
 from home_lab.evaluation.setup import (
@@ -27,8 +36,9 @@ from home_lab.evaluation.submission import to_city, write_argoverse1, write_argo
 from home_lab.geometry import Grid
 from home_lab.io import atomic_path, write_json, write_text
 from home_lab.metrics.rules import DEFAULT_RULES, rules_name
+from home_lab.samplers.samplers import NMSSampler
 from home_lab.synth.oracle import load_oracle
-from home_lab.types import AV1_FUTURE_STEPS, AV2_FUTURE_STEPS
+from home_lab.types import AV1_FUTURE_STEPS, AV2_FUTURE_STEPS, Batch
 from home_lab.version import code_version
 
 SPLITS = ("train", "val", "test")
@@ -148,6 +158,43 @@ def submission_format(cfg: DictConfig) -> str | None:
     return None if fmt is None else str(fmt)
 
 
+def _kmeans_power(
+    cfg: DictConfig, module: Any, source: str | None, batches: Callable[[], Iterable[Batch]]
+) -> dict[str, Any] | None:
+    """Resolve the sampler's KMeans power in ``cfg`` (in place) to a number; returns the
+    ``kmeans_power_fit`` entry of metrics.json: the fit made here (``sampler.kmeans_power=fit``
+    on a val split: a first pass over ``batches()``), ``{"power", "from"}`` when the power
+    came from ``calibration_from``, or None (a given number, or no heatmap to sample)."""
+    key = power_key(cfg.sampler)
+    if key is None:
+        return None
+    value = cfg.sampler[key]
+    if not module.has_heatmap:  # the power is never used; "fit" has nothing to fit on
+        cfg.sampler[key] = 1.0 if value == FIT else value
+        return None
+    fitted = None if source is None else load_kmeans_power_fit(source)
+    power = resolve_kmeans_power(value, str(cfg.split), fitted, source)
+    if power is not None:
+        cfg.sampler[key] = power
+        return None if value != FIT else {"power": power, "from": str(source)}
+    s, grid = cfg.sampler, module.forecaster.heatmap_grid
+    assert grid is not None
+    fit = KMeansPowerFit(
+        int(s.k), grid.resolution_m, int(s.get("kmeans_iterations", s.get("iterations", 10))),
+        float(s.radius_m), list(cfg.evaluation.get("kmeans_power_candidates", CANDIDATES)),
+    )  # fmt: skip
+    module.sampler = NMSSampler(int(s.k), grid.resolution_m, float(s.radius_m))  # cheapest
+    with torch.no_grad():
+        for batch in batches():
+            ok = batch.labelled
+            if ok.any():
+                heat = module.forecasts(batch, int(s.k)).heatmap
+                fit.add(heat[ok], batch.future[ok][:, -1].float())
+    result = fit.result()
+    cfg.sampler[key] = result["power"]
+    return result
+
+
 def evaluate(cfg: DictConfig, overrides: list[str]) -> dict[str, Any]:
     """Run the evaluation of ``cfg``; writes the run dir's files, returns metrics.json.
 
@@ -170,10 +217,16 @@ def evaluate(cfg: DictConfig, overrides: list[str]) -> dict[str, Any]:
     train_run = _train_config(cfg, overrides)
     run_dir = Path(cfg.run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
-    write_text(run_dir / "config.yaml", OmegaConf.to_yaml(cfg, resolve=True))
     module = load_module(cfg, Path(cfg.ckpt_path))
     device = _device(cfg.device)
     module.to(device)
+    datamodule = instantiate(cfg.data)
+    datamodule.prepare_split(cfg.split)
+    loader = datamodule.loader(cfg.split, pin_memory=device.type == "cuda")
+    power_fit = _kmeans_power(
+        cfg, module, source, lambda: _batches(loader, cfg.limit_batches, device)
+    )
+    write_text(run_dir / "config.yaml", OmegaConf.to_yaml(cfg, resolve=True))
     sampler = instantiate(cfg.sampler)
     ev_cfg = cfg.evaluation
     mlp = load_completion(cfg.completion_ckpt, cfg.data.num_history, cfg.data.num_future)
@@ -184,9 +237,6 @@ def evaluate(cfg: DictConfig, overrides: list[str]) -> dict[str, Any]:
         fallback=cfg.completion_fallback,
         pin_endpoint=bool(cfg.get("completion_pin_endpoint", True)),
     )
-    datamodule = instantiate(cfg.data)
-    datamodule.prepare_split(cfg.split)
-    loader = datamodule.loader(cfg.split, pin_memory=device.type == "cuda")
     keep = [] if fmt is None else [cfg.submission.sampler if module.has_heatmap else "*"]
     keep = ["*"] if cfg.save_predictions else keep  # (a model without a heatmap: one label)
     evaluator = Evaluator(
@@ -202,6 +252,7 @@ def evaluate(cfg: DictConfig, overrides: list[str]) -> dict[str, Any]:
     )  # fmt: skip
     result = evaluator.run(_batches(loader, cfg.limit_batches, device))
     out = metrics_json(cfg, overrides, module, train_run, completion, result)
+    out["kmeans_power_fit"] = power_fit
     write_json(run_dir / "metrics.json", out)
     if result.calibration is not None:
         reliability_figure(

@@ -18,6 +18,7 @@ from home_lab.reporting.cells import (
 from home_lab.reporting.claims import expectations, pct
 from home_lab.reporting.collect import RunRecord
 from home_lab.reporting.figures import Figure
+from home_lab.reporting.kmeans_section import kmeans_fit_lines, kmeans_power_line
 from home_lab.reporting.latex import format_value
 from home_lab.reporting.tables import HEATMAP_SWEEPS, TableResult
 
@@ -139,7 +140,7 @@ def diagnostics(records: Sequence[RunRecord]) -> list[str]:
             f"2 m of its {mass.get('sampler', 'mr')} endpoints, {pct(share['background_mass'])} "
             "farther than 5 m from both (background: what pulls KMeans centroids off the modes)."
         )
-    return lines
+    return lines + kmeans_fit_lines(m)
 
 
 def _portable(override: str) -> str:
@@ -249,6 +250,7 @@ def render_readme(
             "",
             protocol_line(result),
             "",
+            *([line, ""] if (line := kmeans_power_line(result)) else []),
             markdown[name],
             "",
         ]

@@ -193,8 +193,11 @@ class KMeansSampler(Sampler):
         _check(k, resolution_m, radius_m, "KMeansSampler")
         if iterations < 0:
             raise ValueError(f"KMeansSampler: iterations must be >= 0, got {iterations}")
-        if not power > 0:
-            raise ValueError(f"KMeansSampler: power must be > 0, got {power}")
+        if not isinstance(power, int | float) or not power > 0:
+            raise ValueError(
+                f"KMeansSampler: power must be a number > 0, got {power!r} (`fit`, the power "
+                "chosen on val, is resolved by `python -m home_lab.evaluate` only)"
+            )
         self.k, self.resolution_m, self.iterations = k, resolution_m, iterations
         self.radius_m, self.power = radius_m, power
 
