@@ -8,7 +8,11 @@ scheduler, the memory format and the validation metrics, and asks nothing about 
 
 Validation logs ``val/loss``, and ``val/minFDE_k``, ``val/MR_k`` and ``val/minADE_k`` (where the
 kind forecasts whole trajectories) for k in ``val_ks`` (Argoverse semantics,
-:mod:`home_lab.metrics`), on the headline label (``mr`` if the sampler returns it).
+:mod:`home_lab.metrics`), on the headline label (``mr`` if the sampler returns it); heatmap
+kinds also log ``val/mass_near_truth`` and ``val/background_mass``, the heatmap's mass within
+2 m of the truth and farther than 5 m from it and from the headline endpoints
+(:mod:`home_lab.metrics.heatmap_mass`), so the learning curves show the heatmap as a
+distribution epoch by epoch.
 """
 
 from __future__ import annotations
@@ -24,6 +28,7 @@ from torchmetrics import MetricCollection
 
 from home_lab.checkpoints import check_state_dict, describe, upgrade_state_dict
 from home_lab.metrics import MinADE, MinFDE, MissRate
+from home_lab.metrics.heatmap_mass import heatmap_mass
 from home_lab.models.forecasts import Forecaster, ForecastQuery, Forecasts
 from home_lab.samplers import Sampler
 from home_lab.types import MISS_THRESHOLD_M, Batch
@@ -149,7 +154,8 @@ class HomeLitModule(L.LightningModule):
         out = self.loss(batch)
         if out is not None:
             self.log("val/loss", out[0], sync_dist=True, batch_size=B)
-        fc = self.forecasts(batch, max(self.val_ks)).headline(self.headline_label)
+        fc_all = self.forecasts(batch, max(self.val_ks))
+        fc = fc_all.headline(self.headline_label)
         ok = batch.labelled
         if ok.any():
             target = batch.future[ok].float()  # (B', T_f, 2)
@@ -159,6 +165,13 @@ class HomeLitModule(L.LightningModule):
                 pred, target = fc.endpoints[ok][:, :, None].float(), target[:, -1:]
             p = None if fc.prob is None else fc.prob[ok]
             self.val_metrics.update(pred, target, p)
+            if fc_all.heatmap is not None and fc_all.grid is not None:  # the heatmap's mass
+                truth = batch.future[ok][:, -1].float()
+                mass = heatmap_mass(fc_all.heatmap[ok], fc_all.grid, truth, fc.endpoints[ok])
+                for name in ("mass_near_truth", "background_mass"):
+                    self.log(
+                        f"val/{name}", mass[name].mean(), sync_dist=True, batch_size=int(ok.sum())
+                    )
         logged = {
             name: metric
             for name, metric in self.val_metrics.items()

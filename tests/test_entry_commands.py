@@ -16,6 +16,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pandas as pd
 import pytest
 from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
@@ -120,6 +121,11 @@ def test_everyday_commands_run(tiny: list[str], tmp_path: Path) -> None:
     assert home["model"] == "heatmap" and home["best_checkpoint"]
     reg = _run(train_main, "home_lab.train", ["head=regression", *tiny], tmp_path / "reg")
     assert reg["model"] == "regression" and "val/MR_6" in reg["val"]
+    # the heatmap's mass per epoch (learning curves): heatmap runs log it, regression not
+    mass = pd.read_csv(tmp_path / "home" / "logs" / "metrics.csv")["val/background_mass"]
+    assert mass.notna().any() and mass.dropna().between(0.0, 1.0).all()
+    assert 0.0 <= home["val"]["val/mass_near_truth"] <= 1.0
+    assert "val/background_mass" not in pd.read_csv(tmp_path / "reg" / "logs" / "metrics.csv")
     cv = _run(train_main, "home_lab.train", ["model=constant_velocity", *tiny], tmp_path / "cv")
     assert cv["model"] == "constant_velocity" and cv["val"]["val/MR_6"] >= 0.0
     comp = _run(train_main, "home_lab.train", ["experiment=completion", *tiny], tmp_path / "comp")

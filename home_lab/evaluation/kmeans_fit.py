@@ -1,7 +1,7 @@
 """The KMeans sampler's heatmap power, chosen on val (``sampler.kmeans_power=fit``).
 
 KMeans weights every pixel by ``heatmap ** power``. At the paper's power 1 the mass our
-heatmaps keep far from every mode (13-30% of it, :mod:`home_lab.evaluation.heatmap_mass`)
+heatmaps keep far from every mode (13-30% of it, :mod:`home_lab.metrics.heatmap_mass`)
 pulls the six centroids off the modes; a power above 1 shrinks that background faster than
 the peaks. Which power is best depends on the model, so it is a hyperparameter chosen on
 val like the probability calibration (:mod:`home_lab.evaluation.calibration_map`), and

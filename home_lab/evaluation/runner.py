@@ -28,10 +28,10 @@ import torch
 from home_lab.evaluation.calibration import endpoint_nll, reliability
 from home_lab.evaluation.calibration_map import PowerCalibration, apply_miss_power, fit_miss_power
 from home_lab.evaluation.completion import Completion
-from home_lab.evaluation.heatmap_mass import heatmap_mass
 from home_lab.evaluation.oracle import OracleForecaster
 from home_lab.evaluation.scoring import Scores, curve_values, headline_values, standard_error
 from home_lab.lit_module import HomeLitModule
+from home_lab.metrics.heatmap_mass import heatmap_mass
 from home_lab.models.forecasts import Forecasts
 from home_lab.samplers import Sampler, endpoint_probabilities
 from home_lab.types import MISS_THRESHOLD_M, Batch

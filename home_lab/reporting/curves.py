@@ -2,7 +2,7 @@
 
 * training curves: train loss and validation MR_6 / minFDE_6 from ``logs/metrics.csv``;
 * learning curves: val MR_1, MR_6, minFDE_6 per epoch, heatmap and regression, beside the
-  oracle and constant velocity;
+  oracle and constant velocity, and the heatmap runs' background mass per epoch;
 * data scaling: final val MR_1, MR_6, minFDE_6 against the number of training samples.
 """
 
@@ -64,6 +64,8 @@ def training_figure(records: Sequence[RunRecord], out: Path) -> Figure:
 # the regression (K = 6) training runs, beside the oracle and constant velocity.
 
 CURVE_METRICS: tuple[str, ...] = ("MR_1", "MR_6", "minFDE_6")
+#: The learning curves add the heatmap's background mass per epoch (heatmap runs log it).
+LEARNING_METRICS: tuple[str, ...] = (*CURVE_METRICS, "background_mass")
 CURVE_MODELS: tuple[str, ...] = ("heatmap", "regression")
 SCALING_SWEEP = "data_scaling"
 
@@ -88,10 +90,12 @@ class Curve:
     runs: tuple[str, ...]
 
 
-def _curve(label: str, points: pd.DataFrame, runs: Sequence[RunRecord]) -> Curve:
+def _curve(
+    label: str, points: pd.DataFrame, runs: Sequence[RunRecord], metrics: Sequence[str]
+) -> Curve:
     """``points`` (columns ``x`` and the metrics): one row per run and x."""
     stats = points.groupby("x").agg(["mean", "min", "max"]).sort_index()
-    cols = [m for m in CURVE_METRICS if m in points]
+    cols = [m for m in metrics if m in points]
     return Curve(
         label,
         stats.index.to_numpy(),
@@ -154,7 +158,7 @@ def _epoch_points(frame: pd.DataFrame) -> pd.DataFrame:
     """Columns ``x`` (epoch) and the metrics logged of a CSV log: the first val row of each
     epoch that trained (the fit's; the re-validation of the best checkpoint after the fit,
     logged at the epoch after the last, is left out)."""
-    cols = {f"val/{m}": m for m in CURVE_METRICS if f"val/{m}" in frame}
+    cols = {f"val/{m}": m for m in LEARNING_METRICS if f"val/{m}" in frame}
     v = frame.dropna(subset=list(cols), how="all").drop_duplicates("epoch")
     if "train/loss" in frame:  # the epochs that trained (constant velocity has none: keep all)
         trained = frame.dropna(subset=["train/loss"])["epoch"].unique()
@@ -181,14 +185,16 @@ def learning_curves(records: Sequence[RunRecord]) -> tuple[list[Curve], list[str
         notes.append(f"{len(missing)} run(s) without val metrics in logs/metrics.csv "
                      f"(e.g. {missing[0]})")  # fmt: skip
     curves = [
-        _curve(label, pd.concat([p for _, p in members]), [r for r, _ in members])
+        _curve(
+            label, pd.concat([p for _, p in members]), [r for r, _ in members], LEARNING_METRICS
+        )  # fmt: skip
         for label, members in groups.items()
     ]
     return curves, notes
 
 
 def _draw_metric(ax: plt.Axes, metric: str, curves: Sequence[Curve], refs: dict) -> None:
-    scale = 100.0 if metric.startswith("MR") else 1.0
+    scale = 1.0 if metric.startswith("minFDE") else 100.0  # miss rates, mass: percent
     for i, c in enumerate(curves):
         if metric not in c.mean:
             continue
@@ -201,13 +207,19 @@ def _draw_metric(ax: plt.Axes, metric: str, curves: Sequence[Curve], refs: dict)
         if metric in values:
             ax.axhline(scale * values[metric], ls=style, color="k", lw=1, label=name)
     unit = "(%)" if scale == 100.0 else "(m)"
+    if metric == "background_mass":  # not a leaderboard metric: say what it is
+        ax.set(ylabel=f"heatmap mass > 5 m from truth and modes {unit}",
+               title="validation background mass")  # fmt: skip
+        return
     ax.set(ylabel=f"val {metric.replace('_', '$_')}$ {unit}", title=f"validation {metric}")
 
 
 def _curve_figure(name: str, curves: list[Curve], refs: dict, xlabel: str, log_x: bool,
-                  path: Path, notes: list[str]) -> Figure:  # fmt: skip
-    fig, axes = plt.subplots(1, len(CURVE_METRICS), figsize=(15, 4))
-    for ax, metric in zip(axes, CURVE_METRICS, strict=True):
+                  path: Path, notes: list[str],
+                  metrics: Sequence[str] = CURVE_METRICS) -> Figure:  # fmt: skip
+    metrics = [m for m in metrics if m in CURVE_METRICS or any(m in c.mean for c in curves)]
+    fig, axes = plt.subplots(1, len(metrics), figsize=(5 * len(metrics), 4))
+    for ax, metric in zip(axes, metrics, strict=True):
         _draw_metric(ax, metric, curves, refs)
         ax.set(xlabel=xlabel)
         if log_x:  # ticks at the sample counts drawn
@@ -233,7 +245,9 @@ def learning_figure(records: Sequence[RunRecord], out: Path) -> Figure:
         return Figure("learning", None, f"no learning curves: {why}")
     refs, ref_notes = reference_lines(records)
     path = out / "fig_learning.png"
-    return _curve_figure("learning", curves, refs, "epoch", False, path, notes + ref_notes)
+    return _curve_figure(
+        "learning", curves, refs, "epoch", False, path, notes + ref_notes, LEARNING_METRICS
+    )
 
 
 def scaling_curves(records: Sequence[RunRecord]) -> tuple[list[Curve], list[str]]:
@@ -255,7 +269,7 @@ def scaling_curves(records: Sequence[RunRecord]) -> tuple[list[Curve], list[str]
             rows.append({"x": n, **{m: val.get(f"val/{m}", np.nan) for m in CURVE_METRICS}})
             used.append(run)
         if rows:
-            curves.append(_curve(model, pd.DataFrame(rows).astype(float), used))
+            curves.append(_curve(model, pd.DataFrame(rows).astype(float), used, CURVE_METRICS))
     return curves, notes
 
 

@@ -120,7 +120,7 @@ def test_evaluate_all_samplers(trained: tuple[Path, Path]) -> None:
     assert set(m["samplers"]) == LABELS and set(m["oracle"]) == set(m["observable"]) == LABELS
     for entry in [*m["samplers"].values(), *m["oracle"].values(), *m["observable"].values()]:
         check_sampler_entry(entry)
-    mass = m["heatmap_mass"]  # the heatmap as a distribution (home_lab.evaluation.heatmap_mass)
+    mass = m["heatmap_mass"]  # the heatmap as a distribution (home_lab.metrics.heatmap_mass)
     assert mass["sampler"] == "mr"
     for name in ("mass_near_truth", "mass_near_modes", "background_mass"):
         assert 0.0 <= mass[name]["mean"] <= 1.0 and mass[name]["se"] >= 0.0

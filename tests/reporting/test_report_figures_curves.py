@@ -4,6 +4,7 @@ logs of known values; the plotted numbers are compared with those values, comput
 from __future__ import annotations
 
 import json
+import shutil
 from pathlib import Path
 from typing import Any
 
@@ -100,6 +101,31 @@ def test_learning_curves_are_the_csv_values(runs: dict[str, Any], tmp_path: Path
     fig = figs.learning_figure(records, tmp_path / "out")
     assert fig.name == "learning" and fig.path == tmp_path / "out" / "fig_learning.png"
     assert fig.path.stat().st_size > 0 and "nolog" in (fig.note or "")
+
+
+def test_learning_curves_draw_the_heatmaps_background_per_epoch(
+    runs: dict[str, Any], tmp_path: Path
+) -> None:
+    """Heatmap runs log ``val/background_mass`` per epoch: its curve is those values; the
+    regression run has none, and the figure gets a fourth panel."""
+    log = runs["root"] / "h0" / "logs" / "metrics.csv"
+    frame = pd.read_csv(log)
+    background = np.array([0.4, 0.3, 0.25])
+    for epoch, value in enumerate(background):  # the epoch's val row (the first of that epoch)
+        row = frame.index[(frame["epoch"] == epoch) & frame["val/MR_6"].notna()][0]
+        frame.loc[row, "val/background_mass"] = value
+    frame.to_csv(log, index=False)
+    (tmp_path / "h").mkdir()
+    shutil.copytree(runs["root"] / "h0", tmp_path / "h" / "h0")
+    shutil.copytree(runs["root"] / "r0", tmp_path / "h" / "r0")
+    records = collect_runs([tmp_path / "h"])
+    by = _by_label(figs.learning_curves(records)[0])
+    np.testing.assert_allclose(
+        by["table2_output/heatmap n=800"].mean["background_mass"], background
+    )
+    assert "background_mass" not in by["table2_output/regression k=6 n=800"].mean
+    fig = figs.learning_figure(records, tmp_path / "out")
+    assert fig.path is not None and fig.path.stat().st_size > 0
 
 
 def _scaling_runs(root: Path, rng: np.random.Generator) -> dict[tuple[str, int], list[float]]:

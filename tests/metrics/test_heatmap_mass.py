@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 import torch
 
-from home_lab.evaluation.heatmap_mass import heatmap_mass
 from home_lab.geometry import Grid
+from home_lab.metrics.heatmap_mass import heatmap_mass
 
 
 @pytest.mark.parametrize("resolution_m", [0.5, 1.0], ids=["0.5m", "1m"])
