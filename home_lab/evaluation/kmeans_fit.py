@@ -10,7 +10,10 @@ applied on test through ``calibration_from``:
 * :class:`KMeansPowerFit` runs KMeans at every candidate power on the same heatmaps and
   keeps, per candidate, the misses (MR_K), the final errors (minFDE_K) and the endpoint NLL
   of the true endpoint under the normalised ``heatmap ** power``;
-* the chosen power has the lowest MR_K (ties: the lower minFDE_K, then the lower power).
+* the chosen power has the lowest MR_K (ties: the lower minFDE_K, then the lower power), but
+  the paper's power 1 (the reference; the lowest candidate if 1 is not one) is kept unless
+  the chosen one's MR_K is lower by more than two standard errors of the paired difference
+  over the same scenes: a power is not changed on noise.
 
 The NLL column says whether the background is miscalibration or honest: a heatmap whose
 truth often lands far from its modes has its lowest NLL near power 1 even when KMeans
@@ -76,7 +79,10 @@ class KMeansPowerFit:
             )
         self.k, self.resolution_m = k, resolution_m
         self.iterations, self.radius_m, self.powers = iterations, radius_m, powers
+        self.reference = powers.index(1.0) if 1.0 in powers else 0
         self.miss = np.zeros(len(powers))
+        self.diff = np.zeros(len(powers))  # sums of (miss - the reference's miss) per scene
+        self.diff_sq = np.zeros(len(powers))  # and of its square
         self.fde = np.zeros(len(powers))
         self.nll = np.zeros(len(powers))
         self.n = 0
@@ -87,32 +93,49 @@ class KMeansPowerFit:
         if len(heatmap) == 0:
             return
         heat, end = heatmap.clamp_min(0), truth.double()
+        misses = []
         for i, p in enumerate(self.powers):
             ends = kmeans_sample(
                 heat, self.k, self.resolution_m, self.iterations, self.radius_m, p
             ).double()
             dist = (ends - end[:, None]).norm(dim=-1).min(dim=1).values  # (B,)
-            self.miss[i] += float((dist > MISS_THRESHOLD_M).sum())
+            misses.append((dist > MISS_THRESHOLD_M).double())
+            self.miss[i] += float(misses[-1].sum())
             self.fde[i] += float(dist.sum())
             self.nll[i] += float(endpoint_nll(heat.double() ** p, end, self.resolution_m).sum())
+        for i, miss in enumerate(misses):
+            d = miss - misses[self.reference]
+            self.diff[i] += float(d.sum())
+            self.diff_sq[i] += float((d**2).sum())
         self.n += len(heat)
 
     def result(self) -> dict[str, Any]:
-        """``power`` (the chosen one), per candidate ``candidates``, ``MR_k``, ``minFDE_k``,
-        ``nll``, and ``k``, ``n``, ``criterion``."""
-        if self.n == 0:
+        """``power`` (the chosen one), ``best`` (the lowest MR_k, whether or not beyond
+        noise), ``reference`` (power 1), per candidate ``candidates``, ``MR_k``, ``minFDE_k``,
+        ``nll`` and ``se_vs_reference`` (standard error of its paired MR_k difference to the
+        reference), and ``k``, ``n``, ``criterion``."""
+        n = self.n
+        if n == 0:
             raise ValueError("kmeans power fit: no labelled sample to fit on")
-        mr, fde, nll = self.miss / self.n, self.fde / self.n, self.nll / self.n
+        mr, fde, nll = self.miss / n, self.fde / n, self.nll / n
+        mean = self.diff / n
+        var = np.maximum(self.diff_sq - n * mean**2, 0.0) / max(n - 1, 1)
+        se = np.sqrt(var / n)
         best = min(range(len(self.powers)), key=lambda i: (mr[i], fde[i], self.powers[i]))
+        ref = self.reference
+        chosen = best if mr[ref] - mr[best] > 2 * se[best] else ref
         return {
-            "power": self.powers[best],
+            "power": self.powers[chosen],
+            "best": self.powers[best],
+            "reference": self.powers[ref],
             "candidates": list(self.powers),
             "MR_k": [float(v) for v in mr],
             "minFDE_k": [float(v) for v in fde],
             "nll": [float(v) for v in nll],
+            "se_vs_reference": [float(v) for v in se],
             "k": self.k,
-            "n": self.n,
-            "criterion": "lowest MR_k, then minFDE_k",
+            "n": n,
+            "criterion": "lowest MR_k (then minFDE_k), if below the reference's by > 2 SE",
         }
 
 

@@ -57,7 +57,8 @@ class HeatmapDecoder(nn.Module):
         in_channels: channels C of its input.
         channels: output channels of each of the U upsampling stages (before ``width_mult``).
         coord: CoordConv for the 3x3 convs after each upsampling.
-        prior_prob: initial sigmoid output (bias of the last layer), as in focal-loss detectors.
+        prior_prob: initial sigmoid output (bias of the last layer), as in focal-loss detectors;
+            it sets the background floor (see conf/head/heatmap.yaml).
         width_mult: multiplies every channel count.
     """
 
@@ -66,7 +67,7 @@ class HeatmapDecoder(nn.Module):
         in_channels: int,
         channels: Sequence[int] = (256, 128, 64, 32),
         coord: bool = True,
-        prior_prob: float = 0.01,
+        prior_prob: float = 1e-6,
         width_mult: float = 1.0,
     ) -> None:
         super().__init__()

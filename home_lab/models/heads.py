@@ -96,7 +96,7 @@ class HeatmapHead(_HeatmapOutput):
         encoding_size: int,
         decoder_channels: Sequence[int] = (256, 128, 64, 32),
         coord: bool = True,
-        prior_prob: float = 0.01,
+        prior_prob: float = 1e-6,
         width_mult: float = 1.0,
         sigma_m: float = 2.0,
     ) -> None:
@@ -134,7 +134,7 @@ class ScalarBottleneckHead(_HeatmapOutput):
         bottleneck_channels: int = 32,
         decoder_channels: Sequence[int] = (256, 128, 64, 32),
         coord: bool = True,
-        prior_prob: float = 0.01,
+        prior_prob: float = 1e-6,
         width_mult: float = 1.0,
         sigma_m: float = 2.0,
     ) -> None:

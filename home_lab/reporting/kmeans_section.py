@@ -70,17 +70,24 @@ def kmeans_fit_lines(metrics: dict[str, Any]) -> list[str]:
         if not isinstance(val, dict) or "candidates" not in val:
             return [f"- KMeans' heatmap power {fit.get('power')}: from `{short_path(source)}` "
                     "(its scores by power are not here)."]  # fmt: skip
-        fit, where = val, f"`{short_path(source)}`"
+        fit, where = dict(val), f"`{short_path(source)}`"
     else:
         where = f"this {metrics.get('split', '?')} split"
     cands, mr, nll = fit["candidates"], fit["MR_k"], fit["nll"]
     k = fit.get("k", 6)
     scores = ", ".join(f"{p:g}: {100 * m:.1f}%" for p, m in zip(cands, mr, strict=True))
     best_nll = min(range(len(cands)), key=lambda i: nll[i])
+    best = fit["best"] if "best" in fit else fit["power"]
+    kept = (
+        f" (power {float(best):g} scored lowest, but not beyond two standard errors of the "
+        f"paired difference to power {float(fit.get('reference', 1.0)):g}, which is kept)"
+        if best != fit["power"]
+        else ""
+    )
     return [
         f"- KMeans' heatmap power, chosen on {where} ({fit.get('n')} scenes) by the lowest "
-        f"KMeans MR_{k}: {float(fit['power']):g}. MR_{k} by power: {scores}. The endpoint NLL "
-        f"of the true endpoint under the normalised heatmap^power is lowest at "
+        f"KMeans MR_{k}: {float(fit['power']):g}{kept}. MR_{k} by power: {scores}. The "
+        f"endpoint NLL of the true endpoint under the normalised heatmap^power is lowest at "
         f"{cands[best_nll]:g} ({nll[best_nll]:.3f} nats; {nll[0]:.3f} at {cands[0]:g}): "
         + (
             "near power 1 the background is mass the truth does land on (the misses), not "

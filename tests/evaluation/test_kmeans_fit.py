@@ -19,6 +19,7 @@ from test_evaluate_e2e import common, compose_cfg, run_eval, trained  # noqa: F4
 from home_lab.evaluation.kmeans_fit import KMeansPowerFit, power_key, resolve_kmeans_power
 from home_lab.evaluation.pipeline import evaluate
 from home_lab.geometry import Grid
+from home_lab.samplers.baselines import kmeans_sample
 
 GRID = Grid(41, 1.0)
 #: six mode pixels (col, row) on a ring of radius about 12 px around the centre (20, 20)
@@ -56,7 +57,15 @@ def test_background_pulls_kmeans_off_the_modes_and_a_power_brings_it_back() -> N
     assert mr[1.0] > 0.5
     assert mr[4.0] == 0.0 and fde[4.0] < 0.5  # background^4 is negligible: back on the modes
     hits = [p for p in out["candidates"] if mr[p] == 0.0]  # ties on MR: the lower minFDE
-    assert out["power"] == min(hits, key=lambda p: fde[p]) and mr[2.0] == 0.0
+    assert out["best"] == min(hits, key=lambda p: fde[p]) and mr[2.0] == 0.0
+    # the paired difference to power 1 (numpy): -1 on the scenes power 1 missed, else 0
+    missed = round(6 * mr[1.0])
+    d = np.array([-1.0] * missed + [0.0] * (6 - missed))
+    se = dict(zip(out["candidates"], out["se_vs_reference"], strict=True))
+    assert se[2.0] == pytest.approx(d.std(ddof=1) / math.sqrt(6)) and se[1.0] == 0.0
+    assert out["reference"] == 1.0
+    assert mr[1.0] - mr[out["best"]] > 2 * se[out["best"]]  # beyond noise: the best is taken
+    assert out["power"] == out["best"]
     # the NLL column: -log of the normalised heatmap^p at the truth's pixel, per m^2 (numpy)
     h = heat[0].numpy()
     for p, nll in zip(out["candidates"], out["nll"], strict=True):
@@ -78,6 +87,27 @@ def test_a_clean_heatmap_keeps_the_papers_power() -> None:
     assert out["MR_k"] == [0.0, 0.0, 0.0]
     assert out["minFDE_k"] == pytest.approx([0.5] * 3)
     assert out["power"] == 1.0
+
+
+def test_a_gain_within_noise_keeps_the_papers_power() -> None:
+    """Six clean scenes and one with background whose mode power 1 misses: power 2 is
+    lower on MR_6 by one scene in seven, within two standard errors, so power 1 stays."""
+    blobs, truths = _blobs(background=0.02)
+    ends = kmeans_sample(blobs, 6, GRID.resolution_m)
+    far = (ends - truths[:, None]).norm(dim=-1).min(dim=1).values > 2.0
+    j = int(torch.nonzero(far)[0])  # a scene whose truth power 1 misses
+    clean = torch.zeros(6, 41, 41, dtype=torch.float64)
+    for c, r in MODES:
+        clean[:, r, c] = 1.0
+    heat = torch.cat([clean, blobs[j : j + 1]])
+    truth = torch.cat([torch.tensor([_metres(c, r) for c, r in MODES]), truths[j : j + 1]])
+    fit = KMeansPowerFit(6, GRID.resolution_m, candidates=[1.0, 2.0])
+    fit.add(heat, truth)
+    out = fit.result()
+    assert out["MR_k"] == pytest.approx([1 / 7, 0.0]) and out["best"] == 2.0
+    d = np.array([0.0] * 6 + [-1.0])
+    assert out["se_vs_reference"][1] == pytest.approx(d.std(ddof=1) / math.sqrt(7))
+    assert 2 * out["se_vs_reference"][1] > 1 / 7 and out["power"] == 1.0
 
 
 def test_fit_needs_samples_and_positive_powers() -> None:
@@ -111,7 +141,8 @@ def test_chosen_on_val_applied_on_test(trained: tuple[Path, Path]) -> None:  # n
     fit = val["kmeans_power_fit"]
     assert fit["candidates"] == [1.0, 2.0, 3.0] and fit["n"] == val["num_labelled"] == 8
     i = fit["candidates"].index(fit["power"])
-    assert fit["MR_k"][i] == min(fit["MR_k"])
+    assert fit["MR_k"][fit["candidates"].index(fit["best"])] == min(fit["MR_k"])
+    assert fit["power"] in (fit["best"], 1.0)
     assert val["sampler_config"]["kmeans_power"] == fit["power"]  # the evaluator ran with it
     # the evaluator's kmeans (AllSamplers, one pass) scores what the fit scored at that power
     assert val["samplers"]["kmeans"]["MR_6"] == pytest.approx(fit["MR_k"][i])

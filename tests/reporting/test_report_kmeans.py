@@ -34,6 +34,13 @@ def test_fitted_on_its_own_split_and_a_flat_heatmap() -> None:
     assert "too flat as a distribution" in line
 
 
+def test_a_best_power_within_noise_is_said_to_be_kept() -> None:
+    fit = {**FIT, "power": 1.0, "best": 2.0, "reference": 1.0}
+    (line,) = kmeans_fit_lines({"split": "val", "kmeans_power_fit": fit})
+    assert "MR_6: 1 (power 2 scored lowest, but not beyond two standard errors" in line
+    assert "power 1, which is kept)" in line
+
+
 def test_nothing_without_a_fit_and_a_missing_source(tmp_path: Path) -> None:
     assert kmeans_fit_lines({"kmeans_power_fit": None}) == []
     (line,) = kmeans_fit_lines({"kmeans_power_fit": {"power": 1.5, "from": str(tmp_path)}})
