@@ -52,8 +52,8 @@ def kmeans_power_line(result: TableResult) -> str | None:
         return None
     return (
         "KMeans weighs the pixels by " + "; ".join(sorted(seen)) + ". The paper's KMeans is "
-        "power 1; our heatmaps keep mass far from every mode (see Diagnostics), which pulls its "
-        "centroids off the modes at power 1."
+        "power 1; a power above 1 suppresses the heatmap's background (its mass far from every "
+        "mode, see Diagnostics), which pulls the centroids off the modes."
     )
 
 
@@ -84,15 +84,20 @@ def kmeans_fit_lines(metrics: dict[str, Any]) -> list[str]:
         if best != fit["power"]
         else ""
     )
+    low = f"{cands[best_nll]:g} ({nll[best_nll]:.3f} nats" + (
+        f"; {nll[0]:.3f} at {cands[0]:g})" if best_nll else ")"
+    )
+    if cands[best_nll] > 1.25:
+        meaning = "the heatmap is too flat as a distribution too, not only for KMeans."
+    else:
+        meaning = "near power 1 the background is mass the truth does land on (the misses), " + (
+            "not miscalibration; KMeans needs it suppressed all the same."
+            if float(fit["power"]) > 1
+            else "not miscalibration."
+        )
     return [
         f"- KMeans' heatmap power, chosen on {where} ({fit.get('n')} scenes) by the lowest "
         f"KMeans MR_{k}: {float(fit['power']):g}{kept}. MR_{k} by power: {scores}. The "
         f"endpoint NLL of the true endpoint under the normalised heatmap^power is lowest at "
-        f"{cands[best_nll]:g} ({nll[best_nll]:.3f} nats; {nll[0]:.3f} at {cands[0]:g}): "
-        + (
-            "near power 1 the background is mass the truth does land on (the misses), not "
-            "miscalibration; KMeans needs it suppressed all the same."
-            if cands[best_nll] <= 1.25
-            else "the heatmap is too flat as a distribution too, not only for KMeans."
-        )
+        f"{low}: {meaning}"
     ]

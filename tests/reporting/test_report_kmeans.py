@@ -39,6 +39,7 @@ def test_a_best_power_within_noise_is_said_to_be_kept() -> None:
     (line,) = kmeans_fit_lines({"split": "val", "kmeans_power_fit": fit})
     assert "MR_6: 1 (power 2 scored lowest, but not beyond two standard errors" in line
     assert "power 1, which is kept)" in line
+    assert "lowest at 1 (5.000 nats):" in line and line.endswith("not miscalibration.")
 
 
 def test_nothing_without_a_fit_and_a_missing_source(tmp_path: Path) -> None:
