@@ -27,7 +27,7 @@ choose on the scored split).
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, Final
 
@@ -137,15 +137,6 @@ class KMeansPowerFit:
             "n": n,
             "criterion": "lowest MR_k (then minFDE_k), if below the reference's by > 2 SE",
         }
-
-
-def fit_kmeans_power(
-    pairs: Iterable[tuple[torch.Tensor, torch.Tensor]], fit: KMeansPowerFit
-) -> dict[str, Any]:
-    """Feed (heatmap, true endpoint) batches to ``fit``; its :meth:`~KMeansPowerFit.result`."""
-    for heat, truth in pairs:
-        fit.add(heat, truth)
-    return fit.result()
 
 
 def load_kmeans_power_fit(run_dir: str | Path) -> dict[str, Any] | None:
