@@ -62,11 +62,13 @@ demo: setup
 # Every table and figure of the paper and the Argoverse 2 table: sweeps -> evaluation ->
 # reports/ (SCALE = the preset: demo, about 24 min on 2 CPU cores; medium, about 25 hours for
 # the paper's tables). make reproduce SCALE=paper DATA=argoverse1 ROOT=/data/av1
-SCALE ?= demo
-DATA  ?= synth
-ROOT  ?=
+# RESUME=true goes on where a stopped one stopped (finished runs and evaluations kept).
+SCALE  ?= demo
+DATA   ?= synth
+ROOT   ?=
+RESUME ?= false
 reproduce: setup
-	$(PY) sweeps/reproduce.py scale=$(SCALE) dataset=$(DATA) $(if $(ROOT),root=$(ROOT))
+	$(PY) sweeps/reproduce.py scale=$(SCALE) dataset=$(DATA) resume=$(RESUME) $(if $(ROOT),root=$(ROOT))
 
 report: setup
 	$(PY) -m home_lab.report qualitative_scene=$(AV2_SAMPLE)

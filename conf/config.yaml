@@ -32,6 +32,8 @@ seed: 0
 work_dir: ${hydra:runtime.cwd}
 run_dir: ${hydra:runtime.output_dir}
 ckpt_path: null            # resume: continues epoch, optimiser and scheduler state exactly
+resume: false              # true: in the same run_dir, keep a finished run, continue a stopped
+                           # one from checkpoints/last.ckpt (the same config, else an error)
 channels_last: false       # channels-last memory format for the network and its rasters
 compile: false             # torch.compile the network (python -m bench.gpu measures it)
 

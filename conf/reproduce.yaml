@@ -4,6 +4,7 @@
 #   python sweeps/reproduce.py scale=paper dataset=argoverse1 root=/data/av1 'train_overrides=["trainer=gpu"]'
 #   python sweeps/reproduce.py only=[table2_output] seeds=[0,1,2] launcher=joblib
 #   python sweeps/reproduce.py dry_run=true                         # print the commands
+#   python sweeps/reproduce.py scale=medium resume=true             # go on where it stopped
 scale: demo                 # the preset: demo | medium | paper
 dataset: synth              # synth | synth_av2 | argoverse1 | argoverse2 (the data group)
 root: null                  # the data set's folder (required for Argoverse)
@@ -16,6 +17,8 @@ out: reports                # report folder
 qualitative_scene: tests/fixtures/av2_sample/0a1e6f0a-1817-4a98-b02e-db8c9327d151  # the real AV2 panel (null: none)
 completion: true            # train the completion model (false: the evaluator's fallback)
 dry_run: false              # print the commands only
+resume: false               # true: keep finished runs and evaluations, continue stopped runs
+                            # (the same options as the run that stopped)
 train_overrides: []         # overrides for every training run, e.g. '["trainer.max_epochs=1"]'
 
 hydra:

@@ -7,6 +7,7 @@ A Hydra app like every entry point (options in ``conf/reproduce.yaml``)::
     python sweeps/reproduce.py scale=paper dataset=argoverse1 root=/data/av1 \\
         'train_overrides=["trainer=gpu"]'
     python sweeps/reproduce.py only=[table2_output] seeds=[0,1,2] launcher=joblib
+    python sweeps/reproduce.py scale=medium resume=true          # go on where it stopped
 
 Steps (each an ordinary HOME-lab command, run as a subprocess; a failing step is logged and
 the others go on, the report then marks its cells missing and says why):
@@ -32,6 +33,12 @@ the others go on, the report then marks its cells missing and says why):
 
 Everything goes under ``work`` (default ``multirun/reproduce/<scale>-<data>``), the log of
 each step in ``<work>/logs/``.
+
+``resume=true`` continues a reproduction that stopped (hours at ``scale=medium``): the same
+command again, with the same options, keeps every training run that finished, continues
+every stopped one from its last checkpoint (``python -m home_lab.train resume=true``) and
+keeps every evaluation that ran with the same arguments after its checkpoint and
+calibration were written (:func:`evaluated`); the report is always rebuilt.
 """
 
 from __future__ import annotations
@@ -94,15 +101,42 @@ def checkpoint_of(job: Path, which: str) -> str:
     return str(job / "checkpoints" / "last.ckpt")
 
 
-def step(name: str, args: list[str], logs: Path, dry_run: bool) -> bool:
-    """Run ``python -m <args>``; log to ``logs/<name>.log``; True on success."""
+#: Evaluation arguments naming what the evaluation reads (a newer one makes it stale).
+INPUTS = ("ckpt_path", "calibration_from", "completion_ckpt")
+
+
+def evaluated(args: list[str]) -> bool:
+    """An evaluation step (``["home_lab.evaluate", *overrides]``) whose ``hydra.run.dir``
+    holds a metrics.json written with the same overrides, after every input it names (a
+    checkpoint, the calibration run's metrics.json, a run folder's metrics.json)."""
+    given = dict(a.split("=", 1) for a in args[1:])
+    metrics = Path(given["hydra.run.dir"]) / "metrics.json"
+    if not metrics.is_file():
+        return False
+    recorded = json.loads(metrics.read_text()).get("overrides")
+    if recorded != [a for a in args[1:] if not a.startswith("hydra.")]:
+        return False
+    inputs = [Path(given[k]) for k in INPUTS if k in given]
+    inputs = [p / "metrics.json" if p.is_dir() else p for p in inputs]
+    written = metrics.stat().st_mtime
+    return all(p.is_file() and p.stat().st_mtime <= written for p in inputs)
+
+
+def step(name: str, args: list[str], logs: Path, dry_run: bool, resume: bool = False) -> bool:
+    """Run ``python -m <args>``; log to ``logs/<name>.log``; True on success. With ``resume``,
+    a training step resumes (``resume=true``) and an :func:`evaluated` evaluation is kept."""
+    if resume and args[0] == "home_lab.train":
+        args = [*args, "resume=true"]
     cmd = [sys.executable, "-m", *args]
     print(f"+ [{name}] python -m {' '.join(args)}", flush=True)
     if dry_run:
         return True
+    if resume and args[0] == "home_lab.evaluate" and evaluated(args):
+        print(f"  [{name}] kept (resume=true: evaluated after its inputs, same arguments)")
+        return True
     logs.mkdir(parents=True, exist_ok=True)
     start = time.monotonic()
-    with open(logs / f"{name}.log", "w") as log:
+    with open(logs / f"{name}.log", "a" if resume else "w") as log:  # resumed: appended
         rc = subprocess.run(cmd, cwd=REPO, stdout=log, stderr=subprocess.STDOUT).returncode
     status = "ok" if rc == 0 else f"FAILED (exit {rc}, see {logs / (name + '.log')})"
     print(f"  [{name}] {status} in {time.monotonic() - start:.0f} s", flush=True)
@@ -157,19 +191,19 @@ def main(a: DictConfig) -> None:
             run_dir = work / f"completion{tag}"
             args = ["home_lab.train", "experiment=completion", f"hydra.run.dir={run_dir}",
                     "callbacks.checkpoint.filename=best", *base]  # fmt: skip
-            if step(f"completion{tag}", args, logs, a.dry_run):
+            if step(f"completion{tag}", args, logs, a.dry_run, a.resume):
                 ckpt = (run_dir / "checkpoints" / "best.ckpt") if not a.dry_run else run_dir
                 completion = [f"completion_ckpt={ckpt}"]
             ok = False if not completion else ok
         cv_dir = work / f"constant_velocity{tag}"
         cv = ["home_lab.train", "model=constant_velocity", f"hydra.run.dir={cv_dir}", *base]
-        if step(f"constant_velocity{tag}", cv, logs, a.dry_run):  # the figures' baseline
+        if step(f"constant_velocity{tag}", cv, logs, a.dry_run, a.resume):  # the figures' baseline
             # scored on the protocol's split too, like the models beside it in the tables
             ok &= step(f"evaluate-constant_velocity{tag}", ["home_lab.evaluate",
                        f"ckpt_path={cv_dir}",
                        f"split={PROTOCOL[data][0]}", "sampler=mr",
                        f"hydra.run.dir={work / 'evaluate' / f'constant_velocity{tag}'}"],
-                       logs, a.dry_run)  # fmt: skip
+                       logs, a.dry_run, a.resume)  # fmt: skip
         else:
             ok = False
         baselines[data] = completion
@@ -186,7 +220,7 @@ def main(a: DictConfig) -> None:
         sweep_dir = work / sweep
         ok &= step(sweep, ["home_lab.train", "-m", f"+sweep={sweep}", f"seed={seeds}",
                            f"hydra.sweep.dir={sweep_dir}", *LAUNCHERS[a.launcher], *base],
-                   logs, a.dry_run)  # fmt: skip
+                   logs, a.dry_run, a.resume)  # fmt: skip
         split, which = PROTOCOL[data]
         for job in [] if a.dry_run else trained_jobs(sweep_dir):
             name, ckpt = f"{sweep}-{job.name}", f"ckpt_path={checkpoint_of(job, which)}"
@@ -195,11 +229,11 @@ def main(a: DictConfig) -> None:
                 cal_dir, fit = work / "calibrate" / name, "sampler.kmeans_power=fit"
                 if step(f"calibrate-{name}", ["home_lab.evaluate", ckpt, "split=val",
                         "sampler=all", fit, f"hydra.run.dir={cal_dir}", *completion],
-                        logs, a.dry_run) and _has_calibration_fit(cal_dir):  # fmt: skip
+                        logs, a.dry_run, a.resume) and _has_calibration_fit(cal_dir):  # fmt: skip
                     calibrated = [fit, f"calibration_from={cal_dir}"]  # (K = 1: nothing to fit)
             ok &= step(f"evaluate-{name}", ["home_lab.evaluate", ckpt, f"split={split}",
                        "sampler=all", f"hydra.run.dir={work / 'evaluate' / name}",
-                       *calibrated, *completion], logs, a.dry_run)  # fmt: skip
+                       *calibrated, *completion], logs, a.dry_run, a.resume)  # fmt: skip
     runs = work.relative_to(REPO) if work.is_relative_to(REPO) else work  # as the report says
     scene = (
         a.qualitative_scene if a.qualitative_scene and Path(a.qualitative_scene).is_dir() else None

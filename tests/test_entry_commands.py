@@ -216,6 +216,24 @@ def test_reproduce_runs_end_to_end(tmp_path: Path) -> None:
     cv_test = json.loads(cv_eval.read_text())
     assert cv_test["split"] == "test" and cv_test["train_run"].endswith("constant_velocity")
     assert f"constant velocity (`{tmp_path / 'work' / 'constant_velocity'}`, test)" in text
+    # resume=true: the same command again keeps every run and evaluation, rebuilds the report
+    outputs = sorted((tmp_path / "work").rglob("metrics.json"))
+    stamps = {p: p.stat().st_mtime_ns for p in outputs}
+    (tmp_path / "reports" / "README.md").unlink()
+    run_entry_point(_reproduce_main(), "reproduce.py", [*args, "resume=true"])  # type: ignore[arg-type]
+    assert {p: p.stat().st_mtime_ns for p in outputs} == stamps
+    assert (tmp_path / "reports" / "README.md").read_text() == text
+    logs = tmp_path / "work" / "logs"
+    assert "finished already" in (logs / "table2_output.log").read_text()
+    assert "finished already" in (logs / "completion.log").read_text()
+    # an evaluation older than its checkpoint runs again (only that one)
+    heatmap = next(p.parent for p in evals if json.loads(p.read_text())["model"] == "heatmap")
+    ckpt = Path(json.loads((heatmap / "metrics.json").read_text())["checkpoint"])
+    ckpt.touch()
+    run_entry_point(_reproduce_main(), "reproduce.py", [*args, "resume=true"])  # type: ignore[arg-type]
+    redone = [p for p in outputs if p.stat().st_mtime_ns != stamps[p]]
+    assert sorted(p.parent.parent.name for p in redone) == ["calibrate", "evaluate"]
+    assert {p.parent.name for p in redone} == {heatmap.name}
 
 
 SYNTH = documented_commands("home_lab.synth", DOCS + CONFIGS)
