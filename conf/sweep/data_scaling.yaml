@@ -1,8 +1,11 @@
 # @package _global_
-# Data scaling: the image heatmap and the regression head trained on the first 2k, 8k and 32k
+# Data scaling: the image heatmap and the regression head trained on the first 2k and 8k
 # training samples (data.max_train_samples), MR sampler, val split; the report's data_scaling
-# figure plots their val MR_1 / MR_6 / minFDE_6 against the sample count, beside the oracle.
+# figure plots their val MR_1 / MR_6 / minFDE_6 against the sample count, beside the oracle,
+# with the table2_output runs of the same preset as the whole training set's point (32k at
+# the medium preset: the same model, so it is not trained twice; run both sweeps).
 #   python -m home_lab.train -m +sweep=data_scaling preset=medium   # needs 32,000 sequences
+#   python -m home_lab.train -m +sweep=data_scaling data.max_train_samples=2000,8000,32000
 sweep_name: data_scaling
 hydra:
   sweep:
@@ -11,7 +14,7 @@ hydra:
   sweeper:
     params:
       head: heatmap,regression
-      data.max_train_samples: 2000,8000,32000
+      data.max_train_samples: 2000,8000
       seed: "0"
   callbacks:
     job_status:

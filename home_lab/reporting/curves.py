@@ -68,6 +68,8 @@ CURVE_METRICS: tuple[str, ...] = ("MR_1", "MR_6", "minFDE_6")
 LEARNING_METRICS: tuple[str, ...] = (*CURVE_METRICS, "background_mass")
 CURVE_MODELS: tuple[str, ...] = ("heatmap", "regression")
 SCALING_SWEEP = "data_scaling"
+#: Its whole-training-set point: Table II's runs of the same scale (not trained twice).
+FULL_DATA_SWEEP = "table2_output"
 
 
 @dataclass
@@ -252,12 +254,21 @@ def learning_figure(records: Sequence[RunRecord], out: Path) -> Figure:
 
 def scaling_curves(records: Sequence[RunRecord]) -> tuple[list[Curve], list[str]]:
     """Final val MR_1 / MR_6 / minFDE_6 (``metrics.json``) against the training-sample count,
-    one curve per model: the ``data_scaling`` sweep's runs, or every run when it has none."""
+    one curve per model: the ``data_scaling`` sweep's runs, and the ``table2_output`` runs of
+    the same scale as its whole-training-set point (the same model: trained once, drawn in
+    both), or every run when there is no sweep run."""
     curves, notes = [], []
     for model in CURVE_MODELS:
         runs = [r for r in curve_runs(records, model) if r.ok]
-        if any(r.sweep == SCALING_SWEEP for r in runs):
-            runs = [r for r in runs if r.sweep == SCALING_SWEEP]
+        sweep = [r for r in runs if r.sweep == SCALING_SWEEP]
+        if sweep:
+            counts, scales = {r.train_samples for r in sweep}, {(r.scale, r.data) for r in sweep}
+            whole = [r for r in runs if r.sweep == FULL_DATA_SWEEP
+                     and (r.scale, r.data) in scales and r.train_samples not in counts]  # fmt: skip
+            if whole:
+                n = sorted({r.train_samples for r in whole if r.train_samples is not None})
+                notes.append(f"{model} n={', '.join(map(str, n))}: the {FULL_DATA_SWEEP} runs")
+            runs = sweep + whole
         elif runs:
             notes.append(f"{model}: no {SCALING_SWEEP} sweep run; every run drawn")
         rows, used = [], []

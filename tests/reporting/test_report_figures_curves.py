@@ -129,17 +129,23 @@ def test_learning_curves_draw_the_heatmaps_background_per_epoch(
 
 
 def _scaling_runs(root: Path, rng: np.random.Generator) -> dict[tuple[str, int], list[float]]:
-    """data_scaling sweep runs (two seeds at 2000) and one table2_output run (not drawn:
-    the sweep has runs); returns the val MR_6 of each (model, n)."""
+    """data_scaling sweep runs (two seeds at 2000, one at 8000), the table2_output runs of the
+    same world (32,000 sequences: the whole-training-set point, two seeds) and one of another
+    world (20,000: not drawn); returns the val MR_6 of each (model, n) drawn."""
     mr6: dict[tuple[str, int], list[float]] = {}
     for head in ("heatmap", "regression"):
-        for i, (n, seed) in enumerate(((2000, 0), (2000, 1), (8000, 0), (32000, 0))):
+        for i, (n, seed) in enumerate(((2000, 0), (2000, 1), (8000, 0))):
             val = _val(rng)
             run = write_train_run(root / f"{head}{i}", head, "data_scaling", seed, val)
             _set_config(run, max_train_samples=n, source={"n_train": 32000})
             mr6.setdefault((head, n), []).append(val["MR_6"])
-        run = write_train_run(root / f"{head}_t2", head, "table2_output", 0, _val(rng))
-        _set_config(run, source={"n_train": 20000})
+        for seed in (0, 1):
+            val = _val(rng)
+            run = write_train_run(root / f"{head}_t2_{seed}", head, "table2_output", seed, val)
+            _set_config(run, source={"n_train": 32000})
+            mr6.setdefault((head, 32000), []).append(val["MR_6"])
+        run = write_train_run(root / f"{head}_other", head, "table2_output", 0, _val(rng))
+        _set_config(run, source={"n_train": 20000}, name="synth_av2")
     return mr6
 
 
@@ -148,13 +154,14 @@ def test_data_scaling_points_are_the_runs_values(tmp_path: Path) -> None:
     mr6 = _scaling_runs(tmp_path / "runs", rng)
     records = collect_runs([tmp_path / "runs"])
     curves, notes = figs.scaling_curves(records)
-    assert not notes
+    assert notes == [f"{h} n=32000: the table2_output runs" for h in ("heatmap", "regression")]
     by = _by_label(curves)
     for head in ("heatmap", "regression"):
         np.testing.assert_array_equal(by[head].x, [2000, 8000, 32000])
         expected = [np.mean(mr6[(head, n)]) for n in (2000, 8000, 32000)]
         np.testing.assert_allclose(by[head].mean["MR_6"], expected)
         np.testing.assert_allclose(by[head].high["MR_6"][0], max(mr6[(head, 2000)]))
+        np.testing.assert_allclose(by[head].low["MR_6"][2], min(mr6[(head, 32000)]))
     fig = figs.data_scaling_figure(records, tmp_path / "out")
     assert fig.path == tmp_path / "out" / "fig_data_scaling.png" and fig.path.is_file()
     assert "no oracle" in (fig.note or "")  # no evaluation: a note, not a crash
