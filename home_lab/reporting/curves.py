@@ -266,8 +266,8 @@ def scaling_curves(records: Sequence[RunRecord]) -> tuple[list[Curve], list[str]
             whole = [r for r in runs if r.sweep == FULL_DATA_SWEEP
                      and (r.scale, r.data) in scales and r.train_samples not in counts]  # fmt: skip
             if whole:
-                n = sorted({r.train_samples for r in whole if r.train_samples is not None})
-                notes.append(f"{model} n={', '.join(map(str, n))}: the {FULL_DATA_SWEEP} runs")
+                sizes = sorted({r.train_samples for r in whole if r.train_samples is not None})
+                notes.append(f"{model} n={', '.join(map(str, sizes))}: the {FULL_DATA_SWEEP} runs")
             runs = sweep + whole
         elif runs:
             notes.append(f"{model}: no {SCALING_SWEEP} sweep run; every run drawn")
