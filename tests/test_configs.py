@@ -10,9 +10,9 @@ import pytest
 import torch
 from hydra.errors import MissingConfigException
 from hydra.utils import instantiate
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
-from home_lab.config import run_id
+from home_lab.config import CONFIG_DIR, run_id
 from home_lab.data.datamodule import HomeDataModule
 from home_lab.data.preprocess import SampleOptions
 from home_lab.models.forecasts import KINDS
@@ -232,3 +232,22 @@ def test_cpu_trainer_uses_bf16_only_where_the_cpu_has_it(
 
     monkeypatch.setattr(home_lab.config, "cpu_flags", lambda: frozenset(flags))
     assert compose_config(["trainer=cpu"]).trainer.precision == precision
+
+
+@pytest.mark.parametrize(
+    "sweep", sorted(p.stem for p in (Path(CONFIG_DIR) / "sweep").glob("*.yaml"))
+)
+def test_sweeps_run_a_whole_seed_before_the_next(sweep: str) -> None:
+    """Hydra's basic sweeper varies the last parameter fastest: with ``seed`` first, a sweep
+    stopped part-way (a medium reproduction run in pieces) has whole seeds, not one head's
+    seeds. The job order comes from Hydra's own sweeper on the config's params + seed=0,1,2."""
+    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    params = OmegaConf.load(Path(CONFIG_DIR) / "sweep" / f"{sweep}.yaml").hydra.sweeper.params
+    args = [f"{k}={v}" for k, v in params.items()] + ["seed=0,1,2"]
+    overrides = OverridesParser.create().parse_overrides(args)
+    jobs = BasicSweeper.split_arguments(overrides, None)[0]
+    seeds = [next(o for o in job if o.startswith("seed=")) for job in jobs]
+    per_seed = len(jobs) // 3
+    assert seeds == [f"seed={s}" for s in (0, 1, 2) for _ in range(per_seed)]

@@ -12,8 +12,8 @@ hydra:
     subdir: ${hydra.job.num}
   sweeper:
     params:
+      seed: "0"   # first: the outer loop, every job of a seed before the next seed
       head: heatmap
-      seed: "0"
   callbacks:
     job_status:
       _target_: home_lab.reporting.job_status.JobStatusCallback

@@ -10,8 +10,8 @@ hydra:
     subdir: ${hydra.job.num}
   sweeper:
     params:
-      head: regression,scalar_bottleneck,heatmap
-      seed: "0"
+      seed: "0"   # first: the outer loop, every job of a seed before the next seed
+      head: heatmap,regression,scalar_bottleneck
   callbacks:
     job_status:
       _target_: home_lab.reporting.job_status.JobStatusCallback
