@@ -224,6 +224,7 @@ def _curve_figure(name: str, curves: list[Curve], refs: dict, xlabel: str, log_x
     for ax, metric in zip(axes, metrics, strict=True):
         _draw_metric(ax, metric, curves, refs)
         ax.set(xlabel=xlabel)
+        ax.set_ylim(bottom=0)  # rates, distances and masses: a zero-based axis, no zoomed dips
         if log_x:  # ticks at the sample counts drawn
             xs = sorted({int(x) for c in curves for x in c.x})
             ax.set_xscale("log")
