@@ -13,7 +13,7 @@ only: [table2_output, modalities, av2]   # among table2_output, modalities, samp
                             # (av2: on the Argoverse 2 layout, synth_av2 beside synth; skipped on argoverse1)
 launcher: basic             # basic | joblib | submitit (needs the slurm extra)
 work: null                  # output folder of every run (null: multirun/reproduce/<scale>-<dataset>)
-out: reports                # report folder
+out: null                   # report folder (null: reports/ at demo scale, reports/<scale> else)
 qualitative_scene: tests/fixtures/av2_sample/0a1e6f0a-1817-4a98-b02e-db8c9327d151  # the real AV2 panel (null: none)
 completion: true            # train the completion model (false: the evaluator's fallback)
 dry_run: false              # print the commands only

@@ -29,7 +29,8 @@ the others go on, the report then marks its cells missing and says why):
    chooses KMeans' heatmap power (``sampler.kmeans_power=fit``), both applied on test
    (``calibration_from``); on Argoverse the paper's last checkpoint scored on val, KMeans at
    the paper's power 1;
-4. ``python -m home_lab.report runs=<sweep dir> out=<out>``.
+4. ``python -m home_lab.report runs=<sweep dir> out=<out>`` (``reports/`` at demo scale,
+   ``reports/<scale>`` otherwise: :func:`report_dir`).
 
 Everything goes under ``work`` (default ``multirun/reproduce/<scale>-<data>``), the log of
 each step in ``<work>/logs/``.
@@ -62,6 +63,12 @@ LAUNCHERS = {
     "joblib": ["hydra/launcher=joblib"],
     "submitit": ["hydra/launcher=submitit_slurm"],  # needs hydra-submitit-launcher
 }
+
+
+def report_dir(scale: str) -> Path:
+    """Where the report goes unless ``out`` says: ``reports/`` at demo scale (the committed
+    one), ``reports/<scale>`` otherwise, so a medium run never overwrites the demo's."""
+    return Path("reports") if scale == "demo" else Path("reports") / scale
 
 
 def base_overrides(scale: str, data: str, root: str | None) -> list[str]:
@@ -173,7 +180,7 @@ def main(a: DictConfig) -> None:
         raise SystemExit(f"only: unknown sweeps {unknown}; choices: {SWEEPS}")
     work = Path(a.work) if a.work else Path("multirun") / "reproduce" / f"{a.scale}-{a.dataset}"
     work = work.resolve()
-    out = Path(a.out)
+    out = Path(a.out) if a.out else report_dir(a.scale)
     extra = [str(o) for o in a.train_overrides]
     seeds = ",".join(str(s) for s in (a.seeds if OmegaConf.is_list(a.seeds) else [a.seeds]))
     logs = work / "logs"

@@ -259,3 +259,13 @@ def test_documented_synth_command_runs(args: list[str], tmp_path: Path) -> None:
         found = sorted(folder.glob("*.csv")) if layout.data_dir else sorted(folder.glob("*/"))
         assert len(found) == n, (split, found)
     assert (layout.split_dir(out, "val") / "oracle.h5").is_file()
+
+
+@pytest.mark.parametrize(("scale", "out"), [("demo", "reports"), ("medium", "reports/medium")])
+def test_reproduce_writes_each_scale_to_its_own_report(
+    scale: str, out: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A medium reproduction never overwrites the committed demo report (dry run)."""
+    run_entry_point(_reproduce_main(), "reproduce.py", [f"scale={scale}", "dry_run=true"])  # type: ignore[arg-type]
+    report = [line for line in capsys.readouterr().out.splitlines() if "home_lab.report" in line]
+    assert len(report) == 1 and f" out={out} " in report[0] + " "
