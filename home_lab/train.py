@@ -27,6 +27,7 @@ from omegaconf import DictConfig, OmegaConf
 from home_lab.checkpoints import check_checkpoint
 from home_lab.config import CONFIG_DIR
 from home_lab.io import read_json, write_json, write_text
+from home_lab.loggers import AppendingCSVLogger
 
 #: Keys that may differ between a run and its resumption (how it is started, not what it is).
 RESUME_IGNORED = ("ckpt_path", "resume")
@@ -118,6 +119,11 @@ def train(cfg: DictConfig, overrides: list[str] | None = None) -> dict[str, Any]
     trainable = any(p.requires_grad for p in module.parameters())
     if cfg.ckpt_path is not None:  # a truncated or foreign checkpoint: say so before training
         check_checkpoint(module, cfg.ckpt_path)
+    elif trainable and trainer.is_global_zero:  # from scratch: an earlier attempt's log aside
+        for logger in trainer.loggers:
+            aside = logger.start_afresh() if isinstance(logger, AppendingCSVLogger) else None
+            if aside is not None:
+                print(f"{run_dir}: an earlier attempt's log moved to {aside}", flush=True)
     if trainable:
         trainer.fit(module, datamodule=datamodule, ckpt_path=cfg.ckpt_path)
     best = getattr(trainer.checkpoint_callback, "best_model_path", "") if trainable else ""

@@ -2,7 +2,8 @@
 
 A finished run is kept byte for byte; a stopped one (its metrics.json not written, its
 last.ckpt from epoch 0) continues to the end and lands where the uninterrupted run landed; a
-folder of another config is refused, naming what differs.
+folder of another config is refused, naming what differs; one stopped before its first
+checkpoint starts afresh, its earlier log set aside.
 """
 
 from __future__ import annotations
@@ -80,6 +81,27 @@ def test_a_stopped_run_continues_where_it_stopped(
         return [int(e) for e in log["epoch"]]
 
     assert val_epochs(run) == val_epochs(tmp_path / "whole") == [0, 1, 2]  # continued, once each
+
+
+@pytest.mark.slow
+def test_a_run_stopped_before_its_first_checkpoint_starts_afresh(
+    command: list[str], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Its config.yaml and CSV log are there, no checkpoint: the rerun trains from scratch into
+    a log of its own rows (not appended to the earlier attempt's), and the old log is kept."""
+    run = tmp_path / "run"
+    _train(command, run)
+    shutil.rmtree(run / "checkpoints")
+    (run / "metrics.json").unlink()
+    old = (run / "logs" / "metrics.csv").read_bytes()
+    capsys.readouterr()
+    _train(command, run)
+    assert "earlier attempt's log moved to" in capsys.readouterr().out
+    (aside,) = (run / "logs").glob("metrics.replaced-*.csv")
+    assert aside.read_bytes() == old
+    steps = pd.read_csv(run / "logs" / "metrics.csv").dropna(subset=["train/loss"])["step"]
+    old_steps = pd.read_csv(aside).dropna(subset=["train/loss"])["step"]
+    assert steps.is_unique and steps.tolist() == old_steps.tolist()  # one attempt's rows
 
 
 @pytest.mark.slow

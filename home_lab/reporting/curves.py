@@ -33,6 +33,17 @@ def read_log(run: RunRecord) -> pd.DataFrame | None:
     return None if frame.empty else frame
 
 
+def train_rows(frame: pd.DataFrame) -> pd.DataFrame | None:
+    """The training-loss rows of a CSV log, one per step in step order (None: no such rows).
+
+    A run resumed from ``last.ckpt`` logs again the steps its earlier attempt had logged after
+    that checkpoint; the later attempt's row is the one the run continued from, so it wins."""
+    if "train/loss" not in frame:
+        return None
+    t = frame.dropna(subset=["train/loss"])
+    return t.drop_duplicates("step", keep="last").sort_values("step", kind="stable")
+
+
 def training_figure(records: Sequence[RunRecord], out: Path) -> Figure:
     """Train loss per step and validation MR_6 per epoch of every training run with a log."""
     runs = [r for r in records if r.kind == "train" and r.model != "completion"]
@@ -46,8 +57,8 @@ def training_figure(records: Sequence[RunRecord], out: Path) -> Figure:
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(10, 4))
     for run, frame in logs:
         name = f"{run.sweep or '-'}/{run.model}" + (f" k={run.num_modes}" if run.num_modes else "")
-        if "train/loss" in frame:
-            t = frame.dropna(subset=["train/loss"])
+        t = train_rows(frame)
+        if t is not None:
             ax.plot(t["step"], t["train/loss"], label=name, lw=1)
         if "val/MR_6" in frame:
             v = frame.dropna(subset=["val/MR_6"]).drop_duplicates("epoch")

@@ -195,3 +195,19 @@ def test_the_report_lists_both_figures(runs: dict[str, Any], tmp_path: Path) -> 
     text = report.readme.read_text()
     assert "![learning](fig_learning.png)" in text
     assert "![data_scaling](fig_data_scaling.png)" in text
+
+
+def test_training_loss_keeps_the_resumed_attempts_rows() -> None:
+    """A log resumed from a checkpoint at step 20 repeats steps 20-30 (logged after that
+    checkpoint by the attempt that was killed): one row per step, the later attempt's."""
+    log = pd.DataFrame({
+        "epoch": [0, 0, 0, 0, 0, 0, 0, 0],
+        "step": [0, 10, 20, 30, 19, 20, 30, 40],
+        "train/loss": [5.0, 4.0, 3.0, 2.0, np.nan, 3.5, 2.5, 1.5],
+        "val/MR_6": [np.nan, np.nan, np.nan, np.nan, 0.4, np.nan, np.nan, np.nan],
+    })  # fmt: skip
+    rows = figs.train_rows(log)
+    assert rows is not None
+    assert rows["step"].tolist() == [0, 10, 20, 30, 40]
+    assert rows["train/loss"].tolist() == [5.0, 4.0, 3.5, 2.5, 1.5]
+    assert figs.train_rows(log.drop(columns="train/loss")) is None
