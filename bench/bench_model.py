@@ -7,6 +7,10 @@ median wall time per sample over the timed steps, the process CPU time per sampl
 sensitive to a shared machine) and samples/s at the best step. The baseline, measured
 in the same run, is a single 3x3 conv (C -> 64 channels) with the same input and batch.
 
+``--side-by-side N`` asks whether N training jobs at once (each with cores / N torch threads,
+what Hydra's joblib launcher gives its workers) get more samples/s out of the machine than one
+job with every core (the baseline of that mode, measured in the same run).
+
 ``--pipeline`` instead trains the CPU preset on a small generated synthetic world (HOME-Synth,
 cached and rasterised by the real data layer) and compares it with the same steps on
 pre-built batches (the baseline of that mode).
@@ -14,12 +18,14 @@ pre-built batches (the baseline of that mode).
     python -m bench.bench_model [--preset paper|cpu] [--batch 2] [--steps 2] [--device cpu]
     python -m bench.bench_model --device cuda --batch 32 --steps 20 --channels-last
     python -m bench.bench_model --pipeline [--batch 16] [--workers 0 1]
+    python -m bench.bench_model --preset cpu --batch 32 --steps 8 --side-by-side 2
 """
 
 from __future__ import annotations
 
 import argparse
 import multiprocessing as mp
+import os
 import resource
 import statistics
 import time
@@ -53,6 +59,7 @@ class Case:
     device: str
     channels_last: bool
     compile: bool = False  # torch.compile the network (the step stays eager around it)
+    threads: int | None = None  # torch intra-op threads (None: torch's default)
 
 
 def build_home(preset: str) -> HomeModel:
@@ -80,6 +87,8 @@ def run_case(case: Case) -> dict[str, float]:
     """One case in this process: ``ms`` / ``best`` median and best wall ms per sample, ``cpu``
     process CPU ms per sample, ``peak`` MiB (peak CUDA allocation on a GPU, else the process's
     peak RSS), ``before`` RSS MiB before the timed steps, ``params`` millions."""
+    if case.threads is not None:
+        torch.set_num_threads(case.threads)
     torch.manual_seed(0)
     dev = torch.device(case.device)
     model, channels, size, res = _build(case)
@@ -152,6 +161,40 @@ def run_isolated(case: Case) -> dict[str, float]:
     return result
 
 
+def run_side_by_side(cases: list[Case]) -> list[dict[str, float]]:
+    """Run ``cases`` at once, each in a fresh process; returns their timings (in order)."""
+    ctx = mp.get_context("spawn")
+    queues = [ctx.Queue() for _ in cases]
+    procs = [ctx.Process(target=_child, args=(c, q)) for c, q in zip(cases, queues, strict=True)]
+    for proc in procs:
+        proc.start()
+    results = [q.get() for q in queues]
+    for proc in procs:
+        proc.join()
+    return results
+
+
+def side_by_side(preset: str, batch: int, steps: int, jobs: int, rounds: int) -> None:
+    """Samples/s of the machine: one job with every core's threads against ``jobs`` jobs at once
+    with cores // jobs threads each (their samples/s summed), interleaved over ``rounds``."""
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    cores = cores or 1
+    share = max(1, cores // jobs)
+    one = Case("one job", "home", preset, False, batch, steps, "cpu", False, threads=cores)
+    many = [Case(f"job {i}", "home", preset, False, batch, steps, "cpu", False, threads=share)
+            for i in range(jobs)]  # fmt: skip
+    rates: dict[str, list[float]] = {"base": [], "many": []}
+    for _ in range(rounds):
+        rates["base"].append(1e3 / run_isolated(one)["ms"])
+        rates["many"].append(sum(1e3 / r["ms"] for r in run_side_by_side(many)))
+    base, both = statistics.median(rates["base"]), statistics.median(rates["many"])
+    print(f"{preset} preset, batch={batch}, {steps} steps x {rounds} rounds (median), "
+          f"{cores} cores")  # fmt: skip
+    print(f"{'case':44s} {'samples/s':>10s} {'vs baseline':>12s}")
+    print(f"{f'baseline: 1 job, {cores} threads':44s} {base:10.1f} {1.0:11.2f}x")
+    print(f"{f'{jobs} jobs at once, {share} thread(s) each':44s} {both:10.1f} {both / base:11.2f}x")
+
+
 def pipeline(batch: int, steps: int, workers: list[int], rounds: int = 3) -> None:
     """CPU preset: samples/s with the full data pipeline vs pre-built batches, same run.
 
@@ -194,7 +237,12 @@ def main() -> None:
     ap.add_argument("--pipeline", action="store_true", help="data pipeline vs pre-built")
     ap.add_argument("--workers", type=int, nargs="+", default=[0])
     ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--side-by-side", type=int, default=0, metavar="N",
+                    help="N jobs at once against one job (CPU)")  # fmt: skip
     args = ap.parse_args()
+    if args.side_by_side:
+        side_by_side(args.preset, args.batch, args.steps, args.side_by_side, args.rounds)
+        return
     if args.pipeline:
         pipeline(args.batch, args.steps, args.workers, args.rounds)
         return
