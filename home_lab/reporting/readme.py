@@ -204,8 +204,20 @@ def protocol_line(result: TableResult) -> str:
 
 
 def scale_lines(records: Sequence[RunRecord]) -> list[str]:
-    """What the runs' presets set (sizes in metres and pixels), one line per distinct scale."""
-    scales = sorted({r.scale for r in records if r.kind == "train" and r.scale})
+    """What the runs' presets set (sizes in metres and pixels), one line per distinct scale. A
+    run that sets only part of another's line (a regression or completion run has no target
+    sigma) adds no line of its own."""
+    found = {r.scale for r in records if r.kind == "train" and r.scale}
+
+    def parts(scale: str) -> tuple[str, set[str]]:
+        preset, _, rest = scale.partition(": ")
+        return preset, set(rest.split(", "))
+
+    def covered(scale: str) -> bool:
+        preset, mine = parts(scale)
+        return any(o != scale and parts(o)[0] == preset and mine <= parts(o)[1] for o in found)
+
+    scales = sorted(s for s in found if not covered(s))
     if not scales:
         return []
     return ["Scale of the runs (what the preset sets; physical sizes keep their meaning in "

@@ -280,3 +280,23 @@ def test_the_report_says_what_a_preset_changes(
     from home_lab.reporting.collect import describe_scale
 
     assert describe_scale(compose_config([f"preset={preset}"])) == expected
+
+
+def test_a_run_with_part_of_a_scale_adds_no_line_of_its_own(compose_config: Any) -> None:
+    """The regression run of a preset has no target sigma: the report lists the preset once,
+    with the heatmap run's sigma; another preset keeps its own line."""
+    from types import SimpleNamespace
+
+    from home_lab.reporting.collect import describe_scale
+    from home_lab.reporting.readme import scale_lines
+
+    def run(*overrides: str) -> Any:
+        return SimpleNamespace(kind="train", scale=describe_scale(compose_config(list(overrides))))
+
+    heatmap, regression = run("preset=demo"), run("preset=demo", "head=regression")
+    assert "target sigma" not in regression.scale and "target sigma" in heatmap.scale
+    lines = scale_lines([regression, heatmap, run("preset=paper")])
+    assert [x for x in lines if x.startswith("- ")] == [
+        f"- {heatmap.scale}",
+        f"- {describe_scale(compose_config(['preset=paper']))}",
+    ]
