@@ -11,6 +11,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -227,6 +228,15 @@ def _draw_metric(ax: plt.Axes, metric: str, curves: Sequence[Curve], refs: dict)
     ax.set(ylabel=f"val {metric.replace('_', '$_')}$ {unit}", title=f"validation {metric}")
 
 
+def legend_entries(axes: Sequence[plt.Axes]) -> dict[str, Any]:
+    """Label -> handle of every labelled line of ``axes``, each label once, in drawing order."""
+    entries: dict[str, Any] = {}
+    for ax in axes:
+        for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
+            entries.setdefault(label, handle)
+    return entries
+
+
 def _curve_figure(name: str, curves: list[Curve], refs: dict, xlabel: str, log_x: bool,
                   path: Path, notes: list[str],
                   metrics: Sequence[str] = CURVE_METRICS) -> Figure:  # fmt: skip
@@ -243,8 +253,12 @@ def _curve_figure(name: str, curves: list[Curve], refs: dict, xlabel: str, log_x
             ax.xaxis.set_minor_locator(NullLocator())
         else:
             ax.xaxis.set_major_locator(MaxNLocator(integer=True))
-    if axes[-1].get_legend_handles_labels()[0]:
-        axes[-1].legend(fontsize=6)
+    entries = legend_entries(axes)
+    if entries:  # one legend for every panel, below them (a panel may lack a curve or a line)
+        fig.legend(
+            list(entries.values()), list(entries), loc="upper center", fontsize=7,
+            bbox_to_anchor=(0.5, 0.0), ncols=min(len(entries), 4), frameon=False,
+        )  # fmt: skip
     runs = tuple(r for c in curves for r in c.runs)
     note = "partial: " + "; ".join(notes) if notes else None
     return Figure(name, save_figure(fig, path), note, runs)

@@ -103,6 +103,31 @@ def test_learning_curves_are_the_csv_values(runs: dict[str, Any], tmp_path: Path
     assert fig.path.stat().st_size > 0 and "nolog" in (fig.note or "")
 
 
+def test_the_legend_names_every_curve_and_line_once(
+    runs: dict[str, Any], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The background panel has the heatmap's curve only: the legend is the figure's, with
+    both models and every reference line, whichever panel drew them."""
+    drawn: list[Any] = []
+    save = figs.save_figure
+
+    def keep(fig: Any, path: Path) -> Path:
+        drawn.append(fig)
+        return save(fig, path)
+
+    monkeypatch.setattr(figs, "save_figure", keep)
+    records = collect_runs([runs["root"]])
+    figs.learning_figure(records, tmp_path)
+    (fig,) = drawn
+    (legend,) = fig.legends
+    labels = [t.get_text() for t in legend.get_texts()]
+    refs = figs.reference_lines(records)[0]
+    assert {"oracle (val)", "constant velocity"} <= set(refs)
+    curves = ["table2_output/heatmap n=800", "table2_output/regression k=6 n=800"]
+    assert sorted(labels) == sorted([*curves, *refs])  # each once
+    assert all(ax.get_legend() is None for ax in fig.axes)
+
+
 def test_learning_curves_draw_the_heatmaps_background_per_epoch(
     runs: dict[str, Any], tmp_path: Path
 ) -> None:
