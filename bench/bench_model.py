@@ -150,17 +150,6 @@ def _child(case: Case, queue: mp.Queue) -> None:
     queue.put(run_case(case))
 
 
-def run_isolated(case: Case) -> dict[str, float]:
-    """Run one case in a fresh process; returns its timings and memory."""
-    ctx = mp.get_context("spawn")
-    queue: mp.Queue = ctx.Queue()
-    proc = ctx.Process(target=_child, args=(case, queue))
-    proc.start()
-    result = queue.get()
-    proc.join()
-    return result
-
-
 def run_side_by_side(cases: list[Case]) -> list[dict[str, float]]:
     """Run ``cases`` at once, each in a fresh process; returns their timings (in order)."""
     ctx = mp.get_context("spawn")
@@ -172,6 +161,11 @@ def run_side_by_side(cases: list[Case]) -> list[dict[str, float]]:
     for proc in procs:
         proc.join()
     return results
+
+
+def run_isolated(case: Case) -> dict[str, float]:
+    """Run one case in a fresh process; returns its timings and memory."""
+    return run_side_by_side([case])[0]
 
 
 def side_by_side(preset: str, batch: int, steps: int, jobs: int, rounds: int) -> None:
