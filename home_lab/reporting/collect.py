@@ -6,15 +6,20 @@ configs' Hydra callback) or a Hydra ``.hydra/config.yaml``. Reports read only th
 runs' ``metrics.json``, their configs and job status; never a checkpoint.
 
 The model kind of a run is the ``"model"`` field of its ``metrics.json`` (one of
-:data:`MODEL_KINDS`); a run without one (a failed job, an older run) is ``"unknown"``.
+:data:`MODEL_KINDS`); a run without one (a failed, stopped or running job) takes the ``kind`` of
+the network class its config names (:func:`config_kind`), else it is ``"unknown"``. An
+unfinished training run's record says how far its CSV log shows it got (:func:`progress`).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any, Final
 
+import pandas as pd
+from hydra.utils import get_class
 from omegaconf import DictConfig, ListConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
@@ -39,8 +44,9 @@ class RunRecord:
         path: the run directory.
         kind: ``"train"`` or ``"evaluation"``.
         status: ``"ok"`` (metrics.json present), ``"failed"`` (its job raised) or
-            ``"incomplete"`` (no metrics.json and no failure recorded: killed or running).
-        error: why it failed or is incomplete (None when ok).
+            ``"incomplete"`` (no metrics.json and no failure recorded: stopped or running).
+        error: why it failed or is incomplete, with how far an incomplete training run got
+            (None when ok).
         sweep: the ``sweep_name`` of the sweep config that launched it (None outside sweeps).
         model: ``heatmap``, ``scalar_bottleneck``, ``regression``, ``constant_velocity``,
             ``completion`` or ``unknown``.
@@ -196,33 +202,93 @@ def describe_scale(cfg: DictConfig) -> str | None:
     return f"preset={preset}: " + ", ".join(parts)
 
 
-def _status(run: Path, has_metrics: bool) -> tuple[str, str | None, list[str]]:
+def read_log(run: Path) -> pd.DataFrame | None:
+    """The run directory's ``logs/metrics.csv`` (None if absent or empty)."""
+    path = run / "logs" / "metrics.csv"
+    if not path.is_file():
+        return None
+    frame = pd.read_csv(path)
+    return None if frame.empty else frame
+
+
+def config_kind(cfg: DictConfig) -> str | None:
+    """The model kind a run's config builds: the ``kind`` of its network class
+    (``model.net._target_``), or of its head's class where the network's kind is its head's
+    (HomeModel); None when the config names no importable class with a known kind."""
+    for key in ("model.net._target_", "model.net.head._target_"):
+        target = OmegaConf.select(cfg, key, default=None, throw_on_resolution_failure=False)
+        if not isinstance(target, str):
+            continue
+        try:
+            kind = getattr(get_class(target), "kind", None)
+        except (ImportError, ValueError, AttributeError):
+            continue
+        if isinstance(kind, str) and kind in MODEL_KINDS:
+            return kind
+    return None
+
+
+def progress(run: Path, cfg: DictConfig) -> str:
+    """How far an unfinished training run got, from its CSV log: ``2 of 16 epochs validated,
+    training step 2,600 logged (log written 2026-12-17 19:05 UTC)``."""
+    frame = read_log(run)
+    if frame is None:
+        return "nothing logged yet (logs/metrics.csv)"
+    val = [c for c in frame.columns if c.startswith("val/")]
+    epochs = frame.dropna(subset=val, how="all")["epoch"].nunique() if val else 0
+    planned = _first_int(cfg, ("trainer.max_epochs",))
+    text = f"{epochs} of {planned} epochs validated" if planned else f"{epochs} epochs validated"
+    if "train/loss" in frame and frame["train/loss"].notna().any():
+        text += f", training step {int(frame.dropna(subset=['train/loss'])['step'].max()):,} logged"
+    written = datetime.fromtimestamp((run / "logs" / "metrics.csv").stat().st_mtime, UTC)
+    return text + f" (log written {written:%Y-%m-%d %H:%M} UTC)"
+
+
+def _status(
+    run: Path, has_metrics: bool, train_cfg: DictConfig | None
+) -> tuple[str, str | None, list[str]]:
+    """(status, why it is not ok, the job's overrides); ``train_cfg``: a training run's config
+    (its unfinished record says how far it got)."""
     status_file = run / STATUS_FILE
     job = _read_json(status_file) if status_file.is_file() else {}
     overrides = [str(o) for o in job.get("overrides", [])]
-    if job.get("status") == "FAILED":
-        return "failed", str(job.get("error") or "job failed (no message)"), overrides
+    failed = job.get("status") == "FAILED"
+    error = str(job.get("error") or "job failed (no message)")
+    log = run / "logs" / "metrics.csv"
+    rerun = failed and log.is_file() and log.stat().st_mtime > status_file.stat().st_mtime
+    if failed and not rerun:
+        return "failed", error, overrides
     if has_metrics:
         return "ok", None, overrides
-    return "incomplete", "no metrics.json (the job was killed or has not finished)", overrides
+    why = "no metrics.json: running or stopped"
+    if rerun:  # a job rerun by code that did not mark it running (see job_status)
+        why += f"; an earlier attempt failed ({error}) and the run has logged since"
+    if job.get("started"):
+        why += f"; its job started {job['started']}"
+    if train_cfg is not None:
+        why += f"; {progress(run, train_cfg)} (resume=true continues it from last.ckpt)"
+    return "incomplete", why, overrides
 
 
 def read_run(run: Path) -> RunRecord:
     """The record of one run directory (raises ReportError on unreadable files)."""
     metrics_path = run / "metrics.json"
     metrics = _read_json(metrics_path) if metrics_path.is_file() else {}
-    status, error, overrides = _status(run, bool(metrics))
-    kind = "evaluation" if metrics.get("kind") == "evaluation" else "train"
+    cfg = _load_config(run)
+    task = metrics.get("kind") or (cfg is not None and cfg.get("task_name"))
+    kind = "evaluation" if task in ("evaluation", "evaluate") else "train"
+    trains = kind == "train" and cfg is not None and cfg.get("task_name", "train") == "train"
+    train_cfg = cfg if trains else None
+    status, error, overrides = _status(run, bool(metrics), train_cfg)
     rec = RunRecord(path=run, kind=kind, status=status, error=error, overrides=overrides)
     if (run.parent / "multirun.yaml").is_file():
         rec.sweep_dir = run.parent
     if status == "ok":
         rec.metrics = metrics
-    cfg = _load_config(run)
     if cfg is not None:
         for key, value in describe_config(cfg).items():
             setattr(rec, key, value)
-    rec.model = str(metrics.get("model", "unknown"))
+    rec.model = str(metrics.get("model") or (cfg is not None and config_kind(cfg)) or "unknown")
     if rec.model != "regression":
         rec.num_modes = None
     if isinstance(metrics.get("num_modes"), int):

@@ -21,17 +21,8 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from matplotlib.ticker import MaxNLocator, NullLocator  # noqa: E402
 
-from home_lab.reporting.collect import RunRecord  # noqa: E402
+from home_lab.reporting.collect import RunRecord, read_log  # noqa: E402
 from home_lab.reporting.figures import Figure, run_labels, save_figure  # noqa: E402
-
-
-def read_log(run: RunRecord) -> pd.DataFrame | None:
-    """The run's ``logs/metrics.csv`` (None if absent or empty)."""
-    path = run.path / "logs" / "metrics.csv"
-    if not path.is_file():
-        return None
-    frame = pd.read_csv(path)
-    return None if frame.empty else frame
 
 
 def train_rows(frame: pd.DataFrame) -> pd.DataFrame | None:
@@ -50,7 +41,7 @@ def training_figure(records: Sequence[RunRecord], out: Path) -> Figure:
     runs = [r for r in records if r.kind == "train" and r.model != "completion"]
     logs: list[tuple[RunRecord, pd.DataFrame]] = []
     for r in runs:
-        frame = read_log(r)
+        frame = read_log(r.path)
         if frame is not None:
             logs.append((r, frame))
     if not logs:
@@ -183,13 +174,14 @@ def _epoch_points(frame: pd.DataFrame) -> pd.DataFrame:
 
 def learning_curves(records: Sequence[RunRecord]) -> tuple[list[Curve], list[str]]:
     """Val MR_1 / MR_6 / minFDE_6 per epoch from ``logs/metrics.csv``: one curve per sweep,
-    model, K and training-sample count (its seeds averaged); and the runs left out."""
+    model, K and training-sample count (its seeds averaged; a label says how many of them are
+    unfinished, still training or stopped); and the runs left out."""
     groups: dict[str, list[tuple[RunRecord, pd.DataFrame]]] = {}
     notes: list[str] = []
     missing: list[str] = []
     for model in CURVE_MODELS:
         for run in curve_runs(records, model):
-            frame = read_log(run)
+            frame = read_log(run.path)
             if frame is None or not any(f"val/{m}" in frame for m in CURVE_METRICS):
                 missing.append(run.label())
                 continue
@@ -198,12 +190,13 @@ def learning_curves(records: Sequence[RunRecord]) -> tuple[list[Curve], list[str
     if missing:
         notes.append(f"{len(missing)} run(s) without val metrics in logs/metrics.csv "
                      f"(e.g. {missing[0]})")  # fmt: skip
-    curves = [
-        _curve(
-            label, pd.concat([p for _, p in members]), [r for r, _ in members], LEARNING_METRICS
-        )  # fmt: skip
-        for label, members in groups.items()
-    ]
+    curves = []
+    for label, members in groups.items():
+        unfinished = sum(not r.ok for r, _ in members)
+        if unfinished:  # still training or stopped: its last epochs are still to come
+            label += f" ({unfinished} of {len(members)} unfinished)"
+        points = pd.concat([p for _, p in members])
+        curves.append(_curve(label, points, [r for r, _ in members], LEARNING_METRICS))
     return curves, notes
 
 

@@ -33,11 +33,10 @@ def write_train_run(
     num_modes: int = 6,
     error: str | None = None,
 ) -> Path:
-    """A training run: config.yaml (resolved), metrics.json unless it failed, job_status.json.
-
-    The model kind is only in metrics.json (``"model"``); the config's class names are not
-    read by the report, so a failed run's kind is unknown.
-    """
+    """A training run: config.yaml (resolved, the layout of conf/config.yaml: the network
+    under ``model.net``, its head under ``model.net.head``), metrics.json unless it failed,
+    job_status.json. The report reads the model kind from metrics.json (``"model"``), and from
+    the config's head class when there is none (a failed job)."""
     run.mkdir(parents=True)
     head_cfg: dict[str, Any] = {"_target_": HEADS[head], "_partial_": True}
     if head == "regression":
@@ -47,7 +46,10 @@ def write_train_run(
         "sweep_name": sweep,
         "data": {"name": "synth"},
         "head": head_cfg,
-        "model": {"_target_": "home_lab.models.home.HomeModel", "head": head_cfg},
+        "model": {
+            "_target_": "home_lab.lit_module.HomeLitModule",
+            "net": {"_target_": "home_lab.models.home.HomeModel", "head": head_cfg},
+        },
     }
     (run / "config.yaml").write_text(yaml.safe_dump(cfg))
     overrides = [f"head={head}", f"seed={seed}", f"+sweep={sweep}"]

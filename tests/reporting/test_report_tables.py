@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+import yaml
 from report_runs import write_eval_run, write_train_run
 
 from home_lab.reporting.build import build_report
@@ -118,9 +119,13 @@ def test_table2_rows_numbers_bold_and_missing_cell(runs: dict[str, Any]) -> None
     labels = [["Scalar", "Regression"], ["Scalar", "Heatmap"], ["Image", "Heatmap"]]
     check_rows(ours, labels, keys, [runs["t2"]["regression"][0], None, heat])
     assert ours[0][0][:2] == ["Bottleneck", "Output"]
-    # the failed job (model unknown: no metrics.json) is named with its reason under the row
-    # it may belong to; the paper's values are in the second table
-    assert f"Scalar Heatmap: maybe {runs['root']}" in tex and FAIL_MSG in tex
+    # the failed job (no metrics.json: its kind from the config's head class) is named with
+    # its reason under its own row only; the paper's values are in the second table
+    failed = f"{runs['root'] / 'multirun/table2_output/2026-01-01_00-00-00/1'}: failed: {FAIL_MSG}"
+    assert [line.split(": ", 1)[0] for line in tex.splitlines() if failed in line] == [
+        "% Scalar Heatmap"
+    ]
+    assert "maybe" not in tex
     assert [c[2:] for c, _ in paper[-3:]] == [
         ["3.81", "61.7", "1.26", "13.0"],
         ["3.07", "51.9", "1.30", "8.0"],
@@ -209,25 +214,36 @@ def test_readme_figures_and_expectations(runs: dict[str, Any]) -> None:
 def test_collect_links_evaluations_and_reads_failures(runs: dict[str, Any]) -> None:
     records = collect_runs([runs["root"] / "multirun", runs["root"] / "runs"])
     failed = [r for r in records if r.status == "failed"]
-    assert [(r.model, r.error) for r in failed] == [("unknown", FAIL_MSG)]  # no metrics.json
+    # no metrics.json: the kind is the config's head class's
+    assert [(r.model, r.error) for r in failed] == [("scalar_bottleneck", FAIL_MSG)]
     t3 = [r for r in records if r.sweep == "table3_sampling" and r.kind == "train"]
     assert len(t3) == 1 and len(t3[0].evaluations) == 1
     modes = sorted(r.num_modes or 0 for r in records if r.sweep == "modalities")
     assert modes == [1, 3, 6, 10]
 
 
-def test_model_kind_is_read_from_metrics_json_only(tmp_path: Path) -> None:
-    """The config's class names are not read: a run without ``"model"`` is unknown."""
+def test_model_kind_is_read_from_metrics_json_then_the_config(tmp_path: Path) -> None:
+    """metrics.json's ``"model"`` wins; without it, the ``kind`` of the config's network class
+    (of its head's for HomeModel); a config with neither importable is unknown."""
     run = write_train_run(tmp_path / "a", "regression", "modalities", 0, {"MR_6": 0.1}, 3)
     rec = read_run(run)
     assert (rec.model, rec.num_modes) == ("regression", 3)  # K from the config
     metrics = json.loads((run / "metrics.json").read_text())
-    del metrics["model"]
-    (run / "metrics.json").write_text(json.dumps(metrics))
-    assert (read_run(run).model, read_run(run).num_modes) == ("unknown", None)
     metrics["model"] = "completion"
     (run / "metrics.json").write_text(json.dumps(metrics))
     assert read_run(run).model == "completion"
+    del metrics["model"]
+    (run / "metrics.json").write_text(json.dumps(metrics))
+    assert (read_run(run).model, read_run(run).num_modes) == ("regression", 3)  # the head's
+    cfg = yaml.safe_load((run / "config.yaml").read_text())
+    for target, kind in [
+        ("home_lab.models.baseline.ConstantVelocityForecaster", "constant_velocity"),
+        ("home_lab.models.completion.TrajectoryCompletion", "completion"),
+        ("home_lab.models.no_such_module.Net", "unknown"),
+    ]:
+        cfg["model"]["net"] = {"_target_": target}
+        (run / "config.yaml").write_text(yaml.safe_dump(cfg))
+        assert read_run(run).model == kind, target
 
 
 def test_bad_inputs_name_the_file_and_field(tmp_path: Path) -> None:
