@@ -230,16 +230,22 @@ def config_kind(cfg: DictConfig) -> str | None:
 
 def progress(run: Path, cfg: DictConfig) -> str:
     """How far an unfinished training run got, from its CSV log: ``2 of 16 epochs validated,
-    training step 2,600 logged (log written 2026-12-17 19:05 UTC)``."""
+    training step 2,829 of 16,000 logged (log written 2026-12-17 19:05 UTC)``. The steps of an
+    epoch are read off its first validation row (logged at the epoch's last step)."""
     frame = read_log(run)
     if frame is None:
         return "nothing logged yet (logs/metrics.csv)"
-    val = [c for c in frame.columns if c.startswith("val/")]
-    epochs = frame.dropna(subset=val, how="all")["epoch"].nunique() if val else 0
+    val_cols = [c for c in frame.columns if c.startswith("val/")]
+    val = frame.dropna(subset=val_cols, how="all") if val_cols else frame.iloc[:0]
     planned = _first_int(cfg, ("trainer.max_epochs",))
+    epochs = val["epoch"].nunique()
     text = f"{epochs} of {planned} epochs validated" if planned else f"{epochs} epochs validated"
     if "train/loss" in frame and frame["train/loss"].notna().any():
-        text += f", training step {int(frame.dropna(subset=['train/loss'])['step'].max()):,} logged"
+        text += f", training step {int(frame.dropna(subset=['train/loss'])['step'].max()):,}"
+        if planned and len(val):
+            first = val.iloc[0]
+            text += f" of {planned * round((first['step'] + 1) / (first['epoch'] + 1)):,}"
+        text += " logged"
     written = datetime.fromtimestamp((run / "logs" / "metrics.csv").stat().st_mtime, UTC)
     return text + f" (log written {written:%Y-%m-%d %H:%M} UTC)"
 

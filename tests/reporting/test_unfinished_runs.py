@@ -58,7 +58,7 @@ def test_an_unfinished_run_says_how_far_its_log_got(tmp_path: Path) -> None:
     assert (rec.status, rec.model, rec.seed) == ("incomplete", "heatmap", 0)
     assert rec.error == (
         "no metrics.json: running or stopped; its job started S; 2 of 16 epochs validated, "
-        "training step 2,829 logged (log written 2026-12-17 19:05 UTC) "
+        "training step 2,829 of 16,000 logged (log written 2026-12-17 19:05 UTC) "
         "(resume=true continues it from last.ckpt)"
     )
 
