@@ -138,7 +138,7 @@ def expectations(tables: dict[str, TableResult], records: Sequence[RunRecord]) -
             f"to L={ll}): {decide(comps, n)}; step by step {lower}/{len(steps)} lower minFDE_6, "
             f"{raise_}/{len(steps)} do not lower MR_6 ({curve})."
         )
-    seeds = {r.seed for r in pick_runs(records, "heatmap", HEATMAP_SWEEPS)}
+    seeds = {r.seed for r in pick_runs(records, "heatmap", HEATMAP_SWEEPS) if r.ok}  # finished
     if len(seeds) < 2:
         lines.append(
             "- One seed: the standard errors cover the scenes, not the spread between training "

@@ -111,7 +111,8 @@ def tradeoff_figure(records: Sequence[RunRecord], out: Path) -> Figure:
         xlabel="minFDE$_6$ (m)", ylabel="MR$_6$ (%)", title="paper: Argoverse 1 test leaderboard"
     )
     note = f"partial: {why}" if why else None
-    return Figure("tradeoff", save_figure(fig, out / "fig_tradeoff.png"), note, run_labels(runs))
+    drawn = run_labels([r for r in runs if r.ok])  # an unfinished run is a note, not a source
+    return Figure("tradeoff", save_figure(fig, out / "fig_tradeoff.png"), note, drawn)
 
 
 def run_labels(runs: Sequence[RunRecord]) -> tuple[str, ...]:
@@ -154,7 +155,7 @@ def modalities_figure(records: Sequence[RunRecord], out: Path) -> Figure:
     ax.legend(fontsize=7, ncol=2)
     note = "partial: " + "; ".join(sorted(set(notes))) if notes else None
     path = save_figure(fig, out / "fig_modalities.png")
-    return Figure("modalities", path, note, run_labels(reg) + run_labels(heat))
+    return Figure("modalities", path, note, run_labels([r for r in reg + heat if r.ok]))
 
 
 def calibration_figure(records: Sequence[RunRecord], out: Path) -> Figure:

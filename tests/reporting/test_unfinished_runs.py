@@ -21,19 +21,23 @@ from omegaconf import open_dict
 from report_runs import REPO, write_train_run
 
 from home_lab.reporting import curves
+from home_lab.reporting.build import build_report
 from home_lab.reporting.collect import read_run
 from home_lab.reporting.job_status import STATUS_FILE, JobStatusCallback
 
 
 def unfinished_run(run: Path, head: str, seed: int, steps: int, epochs_validated: int) -> Path:
-    """A training run stopped mid-fit: config (16 epochs planned), no metrics.json, a CSV log
+    """A training run stopped mid-fit: config (16 epochs planned; also in ``.hydra/``, which
+    is what makes a folder without metrics.json a run), no metrics.json, a CSV log
     with a train-loss row every 10 steps and a val row at the end of each validated epoch."""
     write_train_run(run, head, "table2_output", seed, {"MR_6": 0.1})
     (run / "metrics.json").unlink()
     (run / STATUS_FILE).unlink()
     cfg = yaml.safe_load((run / "config.yaml").read_text())
     cfg["trainer"] = {"max_epochs": 16}
-    (run / "config.yaml").write_text(yaml.safe_dump(cfg))
+    for path in (run / "config.yaml", run / ".hydra" / "config.yaml"):  # as a Hydra job has
+        path.parent.mkdir(exist_ok=True)
+        path.write_text(yaml.safe_dump(cfg))
     rows: list[dict[str, float]] = []
     per_epoch = 1000
     for step in range(9, steps + 1, 10):
@@ -127,3 +131,15 @@ def test_the_learning_curves_draw_the_epochs_an_unfinished_run_validated(tmp_pat
     assert curve.label == "table2_output/heatmap (1 of 2 unfinished)"
     assert list(curve.x) == [0, 1, 2]
     assert list(curve.mean["MR_6"]) == pytest.approx([0.2, 0.19, 0.18])  # both seeds' rows agree
+
+
+def test_an_unfinished_seed_is_not_counted_as_a_seed_of_the_claims(tmp_path: Path) -> None:
+    """Seed 0 finished, seed 1 is training: the report still says it has one seed, and names
+    seed 1 as unfinished under the image-heatmap row."""
+    val = {"minFDE_1": 3.0, "MR_1": 0.5, "minFDE_6": 1.2, "MR_6": 0.1}
+    write_train_run(tmp_path / "runs" / "0", "heatmap", "table2_output", 0, val)
+    unfinished_run(tmp_path / "runs" / "1", "heatmap", 1, steps=2500, epochs_validated=2)
+    build_report([tmp_path / "runs"], tmp_path / "report", with_qualitative=False)
+    text = (tmp_path / "report" / "README.md").read_text()
+    assert "- One seed: the standard errors cover the scenes" in text
+    assert f"Image Heatmap: left out {tmp_path / 'runs' / '1'}: incomplete" in text
