@@ -39,7 +39,10 @@ each step in ``<work>/logs/``.
 command again, with the same options, keeps every training run that finished, continues
 every stopped one from its last checkpoint (``python -m home_lab.train resume=true``) and
 keeps every evaluation that ran with the same arguments after its checkpoint and
-calibration were written (:func:`evaluated`); the report is always rebuilt.
+calibration were written (:func:`evaluated`); the report is always rebuilt. The jobs of a
+sweep that an earlier piece finished are evaluated before the sweep trains the rest, so a
+reproduction run in pieces has test-split numbers of its finished models long before its
+last job ends.
 """
 
 from __future__ import annotations
@@ -165,6 +168,34 @@ def trained_jobs(sweep_dir: Path) -> list[Path]:
     return jobs
 
 
+def evaluate_jobs(
+    jobs: list[Path],
+    sweep: str,
+    protocol: tuple[str, str],
+    work: Path,
+    completion: list[str],
+    a: DictConfig,
+) -> bool:
+    """Score finished sweep ``jobs`` by the data set's ``protocol`` (:data:`PROTOCOL`: split,
+    checkpoint); on test, after a val evaluation that fits the calibration and KMeans' power.
+    True if every evaluation went well."""
+    split, which = protocol
+    logs, good = work / "logs", True
+    for job in jobs:
+        name, ckpt = f"{sweep}-{job.name}", f"ckpt_path={checkpoint_of(job, which)}"
+        calibrated = []
+        if split == "test":  # the calibration and KMeans' power are chosen on val
+            cal_dir, fit = work / "calibrate" / name, "sampler.kmeans_power=fit"
+            if step(f"calibrate-{name}", ["home_lab.evaluate", ckpt, "split=val", "sampler=all",
+                    fit, f"hydra.run.dir={cal_dir}", *completion],
+                    logs, a.dry_run, a.resume) and _has_calibration_fit(cal_dir):  # fmt: skip
+                calibrated = [fit, f"calibration_from={cal_dir}"]  # (K = 1: nothing to fit)
+        good &= step(f"evaluate-{name}", ["home_lab.evaluate", ckpt, f"split={split}",
+                     "sampler=all", f"hydra.run.dir={work / 'evaluate' / name}",
+                     *calibrated, *completion], logs, a.dry_run, a.resume)  # fmt: skip
+    return good
+
+
 @hydra.main(version_base="1.3", config_path=str(REPO / "conf"), config_name="reproduce")
 def main(a: DictConfig) -> None:
     """Run the steps; exits with status 1 if any failed (the others still ran)."""
@@ -225,22 +256,14 @@ def main(a: DictConfig) -> None:
         base = base_overrides(a.scale, data, root) + extra
         completion = trained_baselines(data, base)
         sweep_dir = work / sweep
+        protocol = (sweep, PROTOCOL[data], work, completion)
+        if a.resume and not a.dry_run:  # jobs an earlier piece finished: scored before the
+            ok &= evaluate_jobs(trained_jobs(sweep_dir), *protocol, a)  # rest trains (hours)
         ok &= step(sweep, ["home_lab.train", "-m", f"+sweep={sweep}", f"seed={seeds}",
                            f"hydra.sweep.dir={sweep_dir}", *LAUNCHERS[a.launcher], *base],
                    logs, a.dry_run, a.resume)  # fmt: skip
-        split, which = PROTOCOL[data]
-        for job in [] if a.dry_run else trained_jobs(sweep_dir):
-            name, ckpt = f"{sweep}-{job.name}", f"ckpt_path={checkpoint_of(job, which)}"
-            calibrated = []
-            if split == "test":  # the calibration and KMeans' power are chosen on val
-                cal_dir, fit = work / "calibrate" / name, "sampler.kmeans_power=fit"
-                if step(f"calibrate-{name}", ["home_lab.evaluate", ckpt, "split=val",
-                        "sampler=all", fit, f"hydra.run.dir={cal_dir}", *completion],
-                        logs, a.dry_run, a.resume) and _has_calibration_fit(cal_dir):  # fmt: skip
-                    calibrated = [fit, f"calibration_from={cal_dir}"]  # (K = 1: nothing to fit)
-            ok &= step(f"evaluate-{name}", ["home_lab.evaluate", ckpt, f"split={split}",
-                       "sampler=all", f"hydra.run.dir={work / 'evaluate' / name}",
-                       *calibrated, *completion], logs, a.dry_run, a.resume)  # fmt: skip
+        jobs = [] if a.dry_run else trained_jobs(sweep_dir)
+        ok &= evaluate_jobs(jobs, *protocol, a)  # (resume=true: those scored above are kept)
     runs = work.relative_to(REPO) if work.is_relative_to(REPO) else work  # as the report says
     scene = (
         a.qualitative_scene if a.qualitative_scene and Path(a.qualitative_scene).is_dir() else None

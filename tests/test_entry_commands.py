@@ -9,9 +9,11 @@ through the real Hydra entry points with ``debug=fast`` appended, as a user's co
 from __future__ import annotations
 
 import importlib.util
+import itertools
 import json
 import re
 import shlex
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -181,7 +183,7 @@ def test_documented_reproduce_command_plans(
 
 
 @pytest.mark.slow
-def test_reproduce_runs_end_to_end(tmp_path: Path) -> None:
+def test_reproduce_runs_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """A whole reproduction at tiny size: completion, a sweep, its evaluations, the report."""
     world = tmp_path / "world"
     args = [
@@ -234,6 +236,23 @@ def test_reproduce_runs_end_to_end(tmp_path: Path) -> None:
     redone = [p for p in outputs if p.stat().st_mtime_ns != stamps[p]]
     assert sorted(p.parent.parent.name for p in redone) == ["calibrate", "evaluate"]
     assert {p.parent.name for p in redone} == {heatmap.name}
+    # a piece stopped with jobs 0 and 1 trained, job 2 not: resumed, 0 and 1 are scored before
+    # the sweep goes on (finishing 2), and 2 after it
+    (tmp_path / "work" / "table2_output" / "2" / "metrics.json").unlink()
+    for folder, job in itertools.product(("calibrate", "evaluate"), "012"):
+        shutil.rmtree(tmp_path / "work" / folder / f"table2_output-{job}")
+    capsys.readouterr()
+    run_entry_point(_reproduce_main(), "reproduce.py", [*args, "resume=true"])  # type: ignore[arg-type]
+    out = capsys.readouterr().out.splitlines()
+    ran = [line[3:].split("]")[0] for line in out if line.startswith("+ [")]
+    before, after = ran[: ran.index("table2_output")], ran[ran.index("table2_output") + 1 :]
+    scored = [f"{s}-table2_output-{j}" for j in "01" for s in ("calibrate", "evaluate")]
+    assert [n for n in before if n.endswith(("-0", "-1", "-2"))] == scored
+    assert after == [*scored, "calibrate-table2_output-2", "evaluate-table2_output-2", "report"]
+    kept = [line.strip()[1:].split("]")[0] for line in out if "kept (resume=true" in line]
+    assert [n for n in kept if "table2_output" in n] == scored  # scored before it, not again
+    for job in "012":
+        assert (tmp_path / "work" / "evaluate" / f"table2_output-{job}" / "metrics.json").is_file()
 
 
 SYNTH = documented_commands("home_lab.synth", DOCS + CONFIGS)
