@@ -121,6 +121,24 @@ def metrics_source(run: RunRecord, label: str) -> RunRecord:
     return metrics_evaluation(run, label) or run
 
 
+def scored_split(run: RunRecord, label: str) -> str:
+    """The split a cell of ``run`` under ``label`` was scored on: its evaluation's, else
+    ``val`` (the training run's own validation metrics)."""
+    source = metrics_source(run, label)
+    return str(source.metrics.get("split") or "val") if source.kind == "evaluation" else "val"
+
+
+def split_words(splits: set[str]) -> str | None:
+    """``{"test"}`` -> "test split", ``{"val"}`` -> "validation set", several -> "val and test
+    splits"; None for none."""
+    if not splits:
+        return None
+    if len(splits) > 1:
+        return " and ".join(sorted(splits)) + " splits"
+    (split,) = splits
+    return "validation set" if split == "val" else f"{split} split"
+
+
 def _evaluation(run: RunRecord, label: str) -> dict[str, Any] | None:
     ev = metrics_evaluation(run, label)
     if ev is None:

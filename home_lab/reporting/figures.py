@@ -25,7 +25,7 @@ import numpy as np  # noqa: E402
 
 from home_lab.io import atomic_path  # noqa: E402
 from home_lab.reporting import paper_values as pv  # noqa: E402
-from home_lab.reporting.cells import cell, pick_runs  # noqa: E402
+from home_lab.reporting.cells import cell, pick_runs, scored_split  # noqa: E402
 from home_lab.reporting.collect import RunRecord  # noqa: E402
 from home_lab.reporting.tables import HEATMAP_SWEEPS  # noqa: E402
 
@@ -65,19 +65,32 @@ def save_figure(
 def tradeoff_points(records: Sequence[RunRecord]) -> tuple[list[tuple[int, float, float]], str]:
     """[(L, minFDE_6 m, MR_6)] for the L with both values, and the missing reasons."""
     runs = pick_runs(records, "heatmap", ("tradeoff",) + HEATMAP_SWEEPS)
-    points, notes = [], []
+    points: list[tuple[int, float, float]] = []
+    missing: dict[str, list[int]] = {}
     for L in range(8):
         fde, mr = cell(runs, f"fde_L{L}", "minFDE_6"), cell(runs, f"fde_L{L}", "MR_6")
         if fde.value is None or mr.value is None:
-            notes.append(f"L={L}: {fde.note or mr.note}")
+            missing.setdefault(str(fde.note or mr.note), []).append(L)
         else:
             points.append((L, fde.value, mr.value))
-    if not points and notes and all("no evaluation with sampler" in n for n in notes):
+    if not points and missing and all("no evaluation with sampler" in n for n in missing):
         return (
             points,
             "no evaluation with sampler=all of a heatmap model (python -m home_lab.evaluate)",
         )
-    return points, "; ".join(notes)
+    # one line per reason, with the L it holds for (every L of an unfinished run shares one)
+    return points, "; ".join(f"L={_ranges(Ls)}: {why}" for why, Ls in missing.items())
+
+
+def _ranges(values: Sequence[int]) -> str:
+    """[0, 1, 2, 5] -> "0-2, 5"."""
+    out: list[str] = []
+    for v in values:
+        if out and int(out[-1].split("-")[-1]) == v - 1:
+            out[-1] = f"{out[-1].split('-')[0]}-{v}"
+        else:
+            out.append(str(v))
+    return ", ".join(out)
 
 
 def tradeoff_figure(records: Sequence[RunRecord], out: Path) -> Figure:
@@ -86,6 +99,7 @@ def tradeoff_figure(records: Sequence[RunRecord], out: Path) -> Figure:
     if not points:
         return Figure("tradeoff", None, why or "no heatmap evaluation with sampler=all")
     runs = pick_runs(records, "heatmap", ("tradeoff",) + HEATMAP_SWEEPS)
+    split = "/".join(sorted({scored_split(r, f"fde_L{points[0][0]}") for r in runs if r.ok}))
     fig, (zx, ax, bx) = plt.subplots(1, 3, figsize=(15, 4))
     L, fde, mr = (np.array(v) for v in zip(*points, strict=True))
     for a in (zx, ax):
@@ -93,19 +107,19 @@ def tradeoff_figure(records: Sequence[RunRecord], out: Path) -> Figure:
         a.set(xlabel="minFDE$_6$ (m)", ylabel="MR$_6$ (%)")
     for i, l_i in enumerate(L):
         zx.annotate(f"L={l_i}", (fde[i], 100 * mr[i]), textcoords="offset points", xytext=(4, 4))
-    zx.set_title("ours: the FDE iterations (val)")
+    zx.set_title(f"ours: the FDE iterations ({split})")
     for label, marker in (("nms", "s"), ("kmeans", "^")):
         f, m = cell(runs, label, "minFDE_6").value, cell(runs, label, "MR_6").value
         if f is not None and m is not None:
             ax.plot([f], [100 * m], marker, color="tab:green", label=label.upper())
-    ax.set_title("ours: every sampler (val; lower-left is better)")
+    ax.set_title(f"ours: every sampler ({split}; lower-left is better)")
     ax.legend(fontsize=8)
     for name, (f, m) in pv.LEADERBOARD.items():
         colour = "tab:blue" if name.startswith("HOME") else "tab:orange"
         bx.plot([f], [100 * m], "o", color=colour)
         bx.annotate(name, (f, 100 * m), fontsize=6, textcoords="offset points", xytext=(3, 2))
     if any(r.data == "argoverse1" for r in runs):  # same dataset: our curve beside theirs
-        bx.plot(fde, 100 * mr, "o-", color="tab:purple", label="HOME-lab (val), L = 0..7")
+        bx.plot(fde, 100 * mr, "o-", color="tab:purple", label=f"HOME-lab ({split}), L = 0..7")
         bx.legend(fontsize=7)
     bx.set(
         xlabel="minFDE$_6$ (m)", ylabel="MR$_6$ (%)", title="paper: Argoverse 1 test leaderboard"

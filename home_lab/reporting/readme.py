@@ -255,7 +255,7 @@ def render_readme(
     ]
     for name, result in tables.items():
         lines += [
-            f"## {result.spec.layout.caption.removesuffix(' (validation set)')}",
+            f"## {result.spec.layout.caption}",
             "",
             f"LaTeX: [`{name}.tex`]({name}.tex). Runs behind it:",
             *_commands(result.runs),

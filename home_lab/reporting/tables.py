@@ -25,7 +25,15 @@ from pathlib import Path
 from home_lab.io import write_text
 from home_lab.metrics.rules import DATA_SETS, RULES, MetricRules, get_rules, rules_name
 from home_lab.reporting import paper_values as pv
-from home_lab.reporting.cells import Cell, metrics_source, pick_runs, row, unattributed
+from home_lab.reporting.cells import (
+    Cell,
+    metrics_source,
+    pick_runs,
+    row,
+    scored_split,
+    split_words,
+    unattributed,
+)
 from home_lab.reporting.collect import RunRecord
 from home_lab.reporting.latex import Layout, comment_block, escape, format_value, tabular
 
@@ -102,7 +110,7 @@ K16 = r" & \multicolumn{2}{c|}{K=1} & \multicolumn{2}{c}{K=6}"
 TABLE2 = TableSpec(
     name="table2_output",
     layout=Layout(
-        caption="Ablation study on output representation (validation set)",
+        caption="Ablation study on output representation",
         label="tab:ablation_output",
         col_spec="l|c|c c|c c",
         header=("Bottleneck & Output" + K16, " & & minFDE & MR & minFDE & MR"),
@@ -125,7 +133,7 @@ TABLE2 = TableSpec(
 TABLE3 = TableSpec(
     name="table3_sampling",
     layout=Layout(
-        caption="Ablation study on trajectory sampling (validation set)",
+        caption="Ablation study on trajectory sampling",
         label="tab:ablation_sampling",
         col_spec="l|c c|c c",
         header=(
@@ -149,7 +157,7 @@ TABLE3 = TableSpec(
 TABLE1 = TableSpec(
     name="table1",
     layout=Layout(
-        caption="HOME in the Argoverse leaderboard layout (validation set)",
+        caption="HOME in the Argoverse leaderboard layout",
         label="tab:argo_val",
         col_spec="l|c c c|c c c c c",
         header=(
@@ -174,7 +182,7 @@ TABLE1 = TableSpec(
         RowSpec(("Ours-HOME (MR)",), "heatmap", "mr", ("table1",) + HEATMAP_SWEEPS, "mr"),
     ),  # fmt: skip
     paper=pv.TABLE1,
-    paper_note="Argoverse 1 TEST set (leaderboard; its server is gone, ours is on val)",
+    paper_note="Argoverse 1 TEST set (leaderboard; its server is gone)",
 )
 AV2_KEYS = (
     "minADE_1", "minFDE_1", "MR_1", "minADE_6", "minFDE_6", "MR_6", "brier_minFDE_6",
@@ -309,6 +317,13 @@ def build_table(records: Sequence[RunRecord], spec: TableSpec) -> TableResult:
     return result
 
 
+def scored_on(result: TableResult) -> str | None:
+    """The split(s) our cells were scored on, in words (None: no run found)."""
+    splits = {scored_split(run, r.sampler) for r, runs in zip(result.rows, result.runs, strict=True)
+              for run in runs}  # fmt: skip
+    return split_words(splits)
+
+
 def rules_line(spec: TableSpec) -> str:
     """The metric rules a table uses, in one line."""
     rules = get_rules(spec.rules)
@@ -379,8 +394,9 @@ def render_tex(result: TableResult, code_version: str) -> str:
     spec = result.spec
     rules = get_rules(spec.rules)
     ours = [[c.value for c in cells] for cells in result.cells]
+    split = scored_on(result)
     layout = Layout(
-        caption=f"{spec.layout.caption}; {rules.title}",
+        caption=f"{spec.layout.caption}{f' ({split})' if split else ''}; {rules.title}",
         label=spec.layout.label,
         col_spec=spec.layout.col_spec,
         header=spec.layout.header,

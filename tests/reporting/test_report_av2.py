@@ -83,9 +83,8 @@ def test_the_av2_table_rows_data_and_values(av2: dict[str, Any]) -> None:
         av2["cv"],
     ]
     check_rows(ours, labels, KEYS, expected)
-    assert (
-        r"\caption{HOME-lab in the Argoverse 2 leaderboard layout; Argoverse 2 metric rules}" in tex
-    )
+    caption = "HOME-lab in the Argoverse 2 leaderboard layout (test and val splits)"  # its rows'
+    assert rf"\caption{{{caption}; Argoverse 2 metric rules}}" in tex
     assert "% Metric rules: Argoverse 2 metric rules (`argoverse2`). 60 future steps" in tex
     assert "data=synth_av2 rules=argoverse2" in tex
     assert "(git abc1234, rules argoverse2)" in tex
@@ -103,7 +102,7 @@ def test_a_run_under_other_rules_is_refused(av2: dict[str, Any]) -> None:
     # the Argoverse 1 tables find only the av2 sweep's heatmap runs (no sweep of theirs has
     # any) and refuse them all: their data is scored under the Argoverse 2 rules
     t1 = (av2["root"] / "reports" / "table1.tex").read_text()
-    assert r"(validation set); Argoverse 1 metric rules}" in t1
+    assert r"\caption{HOME in the Argoverse leaderboard layout; Argoverse 1 metric rules}" in t1
     ours, _ = parse_tabulars(t1)
     assert all(cells[1:] == ["--"] * 8 for cells, _ in ours[-2:])
     for ev in ("av2_e0", "av2_e1"):

@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 import pytest
 import yaml
-from report_runs import write_eval_run, write_train_run
+from report_runs import set_run_data, write_eval_run, write_train_run
 
 from home_lab.reporting.build import build_report
 from home_lab.reporting.collect import ReportError, collect_runs, read_run
@@ -316,3 +316,26 @@ def test_a_run_with_part_of_a_scale_adds_no_line_of_its_own(compose_config: Any)
         f"- {heatmap.scale}",
         f"- {describe_scale(compose_config(['preset=paper']))}",
     ]
+
+
+def test_our_caption_names_the_split_our_cells_were_scored_on(tmp_path: Path) -> None:
+    """The synthetic protocol scores test (after a val evaluation that fitted the
+    calibration): our caption says "test split", the paper's table keeps its validation set;
+    a table with no run names no split."""
+    rng = np.random.default_rng(3)
+    t3 = write_train_run(tmp_path / "multirun/sampling/x/0", "heatmap", "sampling", 0, val(rng))
+    write_eval_run(tmp_path / "runs/calibrate/e0", t3, "heatmap", 0, rng)  # split val
+    write_eval_run(tmp_path / "runs/evaluate/e0", t3, "heatmap", 0, rng)
+    set_run_data(tmp_path / "runs/evaluate/e0", "synth", split="test")
+    build_report([tmp_path / "multirun", tmp_path / "runs"], tmp_path / "out", False)
+    t3_tex = (tmp_path / "out" / "table3_sampling.tex").read_text()
+    captions = re.findall(r"\\caption\{([^}]*)\}", t3_tex)
+    assert captions == [
+        "Ablation study on trajectory sampling (test split); Argoverse 1 metric rules",
+        "Ablation study on trajectory sampling: the paper's values (Argoverse 1 validation set, "
+        "one image-heatmap model)",
+    ]
+    av2_tex = (tmp_path / "out" / "table_av2.tex").read_text()  # no run on AV2 data
+    assert r"\caption{HOME-lab in the Argoverse 2 leaderboard layout; Argoverse 2" in av2_tex
+    readme = (tmp_path / "out" / "README.md").read_text()
+    assert "## Ablation study on trajectory sampling\n" in readme

@@ -23,6 +23,7 @@ from report_runs import REPO, write_train_run
 from home_lab.reporting import curves
 from home_lab.reporting.build import build_report
 from home_lab.reporting.collect import read_run
+from home_lab.reporting.figures import tradeoff_points
 from home_lab.reporting.job_status import STATUS_FILE, JobStatusCallback
 
 
@@ -143,3 +144,13 @@ def test_an_unfinished_seed_is_not_counted_as_a_seed_of_the_claims(tmp_path: Pat
     text = (tmp_path / "report" / "README.md").read_text()
     assert "- One seed: the standard errors cover the scenes" in text
     assert f"Image Heatmap: left out {tmp_path / 'runs' / '1'}: incomplete" in text
+
+
+def test_the_tradeoff_note_names_an_unfinished_runs_reason_once(tmp_path: Path) -> None:
+    """Every L of the trade-off misses for the same reason while the heatmap model trains:
+    the note gives it once, for L=0-7, not eight times."""
+    unfinished_run(tmp_path / "0", "heatmap", 0, steps=2829, epochs_validated=2)
+    points, note = tradeoff_points([read_run(tmp_path / "0")])
+    assert points == []
+    assert note.startswith("L=0-7: ") and note.count("L=") == 1
+    assert "2 of 16 epochs validated" in note
