@@ -10,8 +10,9 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
-from home_lab.reporting.cells import evaluations, sampler_order, units
+from home_lab.reporting.cells import mean_block, sampler_order, sources
 from home_lab.reporting.collect import RunRecord, short_path
+from home_lab.reporting.tables import heatmap_evaluations
 
 KEYS = ("p_minFDE_6", "brier_minFDE_6")
 
@@ -26,46 +27,51 @@ def _num(x: Any, digits: int = 3) -> str:
 
 
 def calibration_lines(records: Sequence[RunRecord]) -> list[str]:
-    """Markdown lines for the first test evaluation with calibrated probabilities.
+    """Markdown lines for the test evaluations with calibrated probabilities of the image
+    heatmap model that the sampling tables read (one per seed; the means over seeds).
 
-    Per sampler label: the fitted power, p-minFDE_6 and brier-minFDE_6 raw -> calibrated;
-    then the ECE of the expected miss before -> after. ``["no calibrated evaluation ..."]``
-    when no evaluation has ``calibrated`` values.
+    Per sampler label: the fitted power (each seed's), p-minFDE_6 and brier-minFDE_6 raw ->
+    calibrated; then the ECE of the expected miss before -> after. ``["no calibrated
+    evaluation ..."]`` when no such evaluation has ``calibrated`` values.
 
     Args:
         records: the run records (:func:`home_lab.reporting.collect.collect_runs`).
     """
-    evs = [e for e in evaluations(units(records)) if _calibrated(e.metrics)]
+    evs = [e for e in heatmap_evaluations(records) if _calibrated(e.metrics)]
     if not evs:
         return [
-            "No calibrated evaluation (run `python -m home_lab.evaluate ckpt_path=RUN "
-            "split=test sampler=all calibration_from=<val evaluation run dir>`)."
+            "No calibrated evaluation of the image heatmap model (run `python -m "
+            "home_lab.evaluate ckpt_path=RUN split=test sampler=all calibration_from=<val "
+            "evaluation run dir>`)."
         ]
-    ev = evs[0]
-    m = ev.metrics
+    fitted = ", ".join(f"`{short_path(e.metrics.get('calibration_from') or '?')}`" for e in evs)
     lines = [
-        f"From `{ev.label()}/metrics.json` ({m.get('split', '?')} split), probabilities "
-        f"calibrated with the powers fitted on `{short_path(m.get('calibration_from') or '?')}` "
+        f"{sources(evs)} ({', '.join(sorted({str(e.metrics.get('split', '?')) for e in evs}))} "
+        f"split), probabilities calibrated with the powers fitted on {fitted} "
         "(p_k^a / sum_j p_j^a, a by the NLL of the best mode).",
         "",
         "| sampler | power a | " + " | ".join(f"{k} raw -> calibrated" for k in KEYS) + " |",
         "|---|---:" + "|---:" * len(KEYS) + "|",
     ]
-    samplers = m.get("samplers") or {}
-    for label in sorted(samplers, key=sampler_order):
-        entry = samplers[label]
-        cal = entry.get("calibrated") if isinstance(entry, dict) else None
-        if not isinstance(cal, dict):
+    for label in sorted(evs[0].metrics.get("samplers") or {}, key=sampler_order):
+        entries = [(e.metrics.get("samplers") or {}).get(label) for e in evs]
+        cals = [x.get("calibrated") if isinstance(x, dict) else None for x in entries]
+        if not all(isinstance(c, dict) for c in cals):
             continue
-        cells = [f"{_num(entry.get(k))} -> {_num(cal.get(k))}" for k in KEYS]
-        lines.append(f"| {label} | {_num(cal.get('power'))} | " + " | ".join(cells) + " |")
-    before, after = m.get("calibration") or {}, m.get("calibration_after") or {}
-    if before.get("ece") is not None:
+        raw, cal = mean_block(entries, KEYS), mean_block(cals, KEYS)
+        cells = [f"{_num(raw.get(k))} -> {_num(cal.get(k))}" for k in KEYS]
+        powers = " / ".join(_num(c.get("power")) for c in cals)  # type: ignore[union-attr]
+        lines.append(f"| {label} | {powers} | " + " | ".join(cells) + " |")
+    before = mean_block([e.metrics.get("calibration") for e in evs], ("ece",))
+    after = mean_block([e.metrics.get("calibration_after") for e in evs], ("ece",))
+    first = evs[0].metrics.get("calibration") or {}
+    if "ece" in before:
+        b = " / ".join(_num((e.metrics.get("calibration_after") or {}).get("miss_power"))
+                       for e in evs)  # fmt: skip
         lines += [
             "",
-            f"Expected-miss ECE ({before.get('sampler', 'mr')} sampler, "
-            f"{before.get('binning', 'uniform')} bins): {_num(before.get('ece'))} -> "
-            f"{_num(after.get('ece'))} (covered mass h -> h^b, b = "
-            f"{_num(after.get('miss_power'))}).",
+            f"Expected-miss ECE ({first.get('sampler', 'mr')} sampler, "
+            f"{first.get('binning', 'uniform')} bins): {_num(before.get('ece'))} -> "
+            f"{_num(after.get('ece'))} (covered mass h -> h^b, b = {b}).",
         ]
     return lines

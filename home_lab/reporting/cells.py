@@ -121,6 +121,36 @@ def metrics_source(run: RunRecord, label: str) -> RunRecord:
     return metrics_evaluation(run, label) or run
 
 
+def scored_evaluations(runs: Sequence[RunRecord], label: str = "mr") -> list[RunRecord]:
+    """The evaluation that the cells of each finished run under ``label`` read, one per run
+    (per seed; the test split first): what the sections describing a model beyond its table
+    cells (oracle, calibration, diagnostics) read, so that they describe the same runs."""
+    found = [metrics_evaluation(r, label) for r in runs if r.ok]
+    return [e for e in found if e is not None]
+
+
+def sources(evs: Sequence[RunRecord]) -> str:
+    """ "From `<run>/metrics.json`" for one evaluation; for several (one per seed), that the
+    numbers are their means, with the seeds and the runs."""
+    names = ", ".join(f"`{e.label()}/metrics.json`" for e in evs)
+    if len(evs) == 1:
+        return f"From {names}"
+    seeds = ", ".join(str(e.seed) for e in evs)
+    return f"Mean of {len(evs)} models (seeds {seeds}), from {names}"
+
+
+def mean_block(blocks: Sequence[Any], keys: Sequence[str]) -> dict[str, float]:
+    """Per key, the mean of ``block[key]`` over the dicts of ``blocks`` that have a number
+    there (other entries and keys no block has are left out)."""
+    out: dict[str, float] = {}
+    for key in keys:
+        values = [float(b[key]) for b in blocks
+                  if isinstance(b, dict) and isinstance(b.get(key), int | float)]  # fmt: skip
+        if values:
+            out[key] = sum(values) / len(values)
+    return out
+
+
 def scored_split(run: RunRecord, label: str) -> str:
     """The split a cell of ``run`` under ``label`` was scored on: its evaluation's, else
     ``val`` (the training run's own validation metrics)."""

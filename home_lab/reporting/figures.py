@@ -27,7 +27,7 @@ from home_lab.io import atomic_path  # noqa: E402
 from home_lab.reporting import paper_values as pv  # noqa: E402
 from home_lab.reporting.cells import cell, pick_runs, scored_split  # noqa: E402
 from home_lab.reporting.collect import RunRecord  # noqa: E402
-from home_lab.reporting.tables import HEATMAP_SWEEPS  # noqa: E402
+from home_lab.reporting.tables import HEATMAP_SWEEPS, heatmap_evaluations  # noqa: E402
 
 FIXED_K = (1, 3, 6)
 
@@ -175,9 +175,7 @@ def modalities_figure(records: Sequence[RunRecord], out: Path) -> Figure:
 def calibration_figure(records: Sequence[RunRecord], out: Path) -> Figure:
     """Reliability diagram of the heatmap's expected miss probability; an evaluation with a
     fitted calibration applied (``calibration_after``) is preferred and drawn before / after."""
-    heat = pick_runs(records, "heatmap", HEATMAP_SWEEPS)
-    evs = [e for r in heat for e in ([r] if r.kind == "evaluation" else r.evaluations)]
-    evs = [e for e in evs if e.ok and e.metrics.get("calibration")]
+    evs = [e for e in heatmap_evaluations(records) if e.metrics.get("calibration")]
     if not evs:
         return Figure("calibration", None, "no heatmap evaluation with calibration")
     ev = next((e for e in evs if e.metrics.get("calibration_after")), evs[0])
@@ -198,7 +196,8 @@ def calibration_figure(records: Sequence[RunRecord], out: Path) -> Figure:
         for x, y, n in zip(expected[keep], observed[keep], count[keep], strict=True):
             ax.annotate(f"{int(n)}", (x, y), fontsize=6, textcoords="offset points", xytext=(3, -8))
     nll = ev.metrics.get("nll")
-    title = f"calibration of the miss probability ({cal.get('sampler', 'mr')} sampler)"
+    seed = f", seed {ev.seed}" if len(evs) > 1 else ""  # one seed's bins: theirs differ
+    title = f"calibration of the miss probability ({cal.get('sampler', 'mr')} sampler{seed})"
     if isinstance(nll, int | float):
         title += f"\nendpoint NLL = {nll:.3f} nats"
     ax.set(xlabel="expected miss probability (heatmap)", ylabel="observed miss rate",

@@ -8,35 +8,42 @@ from pathlib import Path
 
 from home_lab.reporting.calibration_section import calibration_lines
 from home_lab.reporting.cells import (
+    cell_se,
     evaluations,
+    mean_block,
     metrics_evaluation,
     paper_records,
     pick_runs,
     run_metrics,
     sampler_order,
+    sources,
 )
 from home_lab.reporting.claims import expectations, pct
 from home_lab.reporting.collect import RunRecord
 from home_lab.reporting.figures import Figure
 from home_lab.reporting.kmeans_section import kmeans_fit_lines, kmeans_power_line
 from home_lab.reporting.latex import format_value
-from home_lab.reporting.tables import HEATMAP_SWEEPS, TableResult
+from home_lab.reporting.tables import HEATMAP_SWEEPS, TableResult, heatmap_evaluations
 
 ORACLE_KEYS = ("minFDE_1", "MR_1", "minFDE_6", "MR_6")
 
 
+def _block(ev: RunRecord, group: str, label: str) -> dict:
+    found = (ev.metrics.get(group) or {}).get(label)
+    return found if isinstance(found, dict) else {}
+
+
 def oracle_section(records: Sequence[RunRecord]) -> list[str]:
-    """Model vs oracle (synthetic world: the best any forecaster can do), per sampler."""
-    runs = pick_runs(records, "heatmap", HEATMAP_SWEEPS)
-    evs = [e for e in evaluations(runs) if e.metrics.get("oracle")]
+    """Model vs oracle (synthetic world: the best any forecaster can do), per sampler; over
+    several seeds, the means (the references are the same world's: equal for every seed)."""
+    evs = [e for e in heatmap_evaluations(records) if e.metrics.get("oracle")]
     if not evs:
         return ["No evaluation with oracle numbers (synthetic world, `python -m home_lab.evaluate"
                 " ... sampler=all`) was found."]  # fmt: skip
-    ev = evs[0]
-    refs = [r for r in ("observable", "oracle") if ev.metrics.get(r)]
+    refs = [r for r in ("observable", "oracle") if all(e.metrics.get(r) for e in evs)]
     head = " / ".join(["model", *refs])
     lines = [
-        f"From `{ev.label()}/metrics.json` (model = HOME-lab heatmap model; the same sampler on "
+        f"{sources(evs)} (model = HOME-lab heatmap model; the same sampler on "
         "the heatmap of re-simulated futures: oracle = from the full simulator state, "
         "observable = with what the present state does not show (driver parameters, intended "
         "speeds, routes, grants) redrawn per rollout).",
@@ -44,9 +51,11 @@ def oracle_section(records: Sequence[RunRecord]) -> list[str]:
         "| sampler | " + " | ".join(f"{k} {head}" for k in ORACLE_KEYS) + " |",
         "|---" + "|---:" * len(ORACLE_KEYS) + "|",
     ]
-    samplers = ev.metrics.get("samplers") or {}
-    for label in sorted(samplers, key=sampler_order):
-        rows = [samplers[label]] + [ev.metrics[r].get(label) or {} for r in refs]
+    labels = [x for x in evs[0].metrics.get("samplers") or {}
+              if all(x in (e.metrics.get("samplers") or {}) for e in evs)]  # fmt: skip
+    for label in sorted(labels, key=sampler_order):
+        rows = [mean_block([_block(e, g, label) for e in evs], ORACLE_KEYS)
+                for g in ("samplers", *refs)]  # fmt: skip
         cells = [" / ".join(format_value(k, row.get(k)) for row in rows) for k in ORACLE_KEYS]
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
     for cv in pick_runs(records, "constant_velocity", ()):
@@ -59,8 +68,9 @@ def oracle_section(records: Sequence[RunRecord]) -> list[str]:
             lines.append(
                 f"| constant velocity (`{cv.label()}`, {split}) | " + " | ".join(cells) + " |"
             )
-    if ev.metrics.get("nll") is not None:
-        lines += ["", f"Endpoint NLL under the model's heatmap: {ev.metrics['nll']:.3f} nats."]
+    nll = mean_block([e.metrics for e in evs], ("nll",)).get("nll")
+    if nll is not None:
+        lines += ["", f"Endpoint NLL under the model's heatmap: {nll:.3f} nats."]
     return lines
 
 
@@ -92,29 +102,35 @@ def gap_lines(model: dict, oracle: dict, observable: dict) -> list[str]:
 
 
 def diagnostics(records: Sequence[RunRecord]) -> list[str]:
-    """Numbers that tell noise, model and data apart when a claim does not show."""
+    """Numbers that tell noise, model and data apart when a claim does not show; over several
+    seeds, their means, the seeds' spread in the noise and each seed's headline numbers."""
     runs = pick_runs(records, "heatmap", HEATMAP_SWEEPS)
-    evs = evaluations(runs)
+    evs = heatmap_evaluations(records)
     if not evs:
         return ["No heatmap evaluation: nothing to diagnose."]
-    m = evs[0].metrics
-    n = int(m.get("num_samples") or 0)
-    mr = (m.get("samplers") or {}).get("mr") or {}
-    lines = [f"From `{evs[0].label()}/metrics.json`:", ""]
+    n = int(evs[0].metrics.get("num_samples") or 0)
+    keys = ("MR_1", "MR_6", "minFDE_6")
+    per_seed = [_block(e, "samplers", "mr") for e in evs]
+    mr = mean_block(per_seed, keys)
+    lines = [f"{sources(evs)}:", ""]
     if n and "MR_6" in mr:
-        p = float(mr["MR_6"])
-        recorded = (mr.get("se") or {}).get("MR_6")  # the evaluation's own; older runs: binomial
-        se = float(recorded) if recorded is not None else (p * (1 - p) / n) ** 0.5
+        p = mr["MR_6"]
+        if len(evs) == 1:  # the evaluation's own SE; older runs: binomial
+            recorded = (per_seed[0].get("se") or {}).get("MR_6")
+            se = float(recorded) if recorded is not None else (p * (1 - p) / n) ** 0.5
+            what = f"{n} scenes, so MR_6 = {pct(p)} has"
+        else:  # the mean over seeds: the scenes' noise and the spread between training runs
+            se = cell_se(runs, "mr", "MR_6") or (p * (1 - p) / n / len(evs)) ** 0.5
+            what = f"{n} scenes and {len(evs)} seeds, so their mean MR_6 = {pct(p)} has"
         lines.append(
-            f"- Sampling noise: {n} scenes, so MR_6 = {pct(p)} has a standard error of "
-            f"{100 * se:.1f} points; differences between samplers under about "
-            f"{200 * se:.1f} points are within noise (they share the scenes, so this is "
-            "conservative)."
+            f"- Sampling noise: {what} a standard error of {100 * se:.1f} points; differences "
+            f"between samplers under about {200 * se:.1f} points are within noise (they share "
+            "the scenes, so this is conservative)."
         )
-    oracle = (m.get("oracle") or {}).get("mr") or {}
-    observable = (m.get("observable") or {}).get("mr") or {}
+    oracle = mean_block([_block(e, "oracle", "mr") for e in evs], keys)
+    observable = mean_block([_block(e, "observable", "mr") for e in evs], keys)
     if "MR_1" in oracle and "MR_6" in oracle and "MR_6" in mr:
-        easy = float(oracle["MR_1"]) < 0.3
+        easy = oracle["MR_1"] < 0.3
         lines.append(
             f"- Multimodality of the world: the oracle (MR sampler on the re-simulated "
             f"futures) has MR_1 = {pct(oracle['MR_1'])} and MR_6 = {pct(oracle['MR_6'])}; on "
@@ -129,18 +145,26 @@ def diagnostics(records: Sequence[RunRecord]) -> list[str]:
             )
         )
         lines += gap_lines(mr, oracle, observable)
-    mass = m.get("heatmap_mass")
-    if mass:
-        share = {
-            k: mass[k]["mean"] for k in ("mass_near_truth", "mass_near_modes", "background_mass")
-        }
-        lines.append(
-            f"- The heatmap as a distribution (mean over scenes): {pct(share['mass_near_truth'])} "
-            f"of its mass within 2 m of the true endpoint, {pct(share['mass_near_modes'])} within "
-            f"2 m of its {mass.get('sampler', 'mr')} endpoints, {pct(share['background_mass'])} "
-            "farther than 5 m from both (background: what pulls KMeans centroids off the modes)."
+    if len(evs) > 1 and all(all(k in b for k in keys) for b in per_seed):
+        each = "; ".join(
+            f"seed {e.seed}: MR_1 {pct(b['MR_1'])}, MR_6 {pct(b['MR_6'])}, minFDE_6 "
+            f"{float(b['minFDE_6']):.2f} m"
+            for e, b in zip(evs, per_seed, strict=True)
         )
-    return lines + kmeans_fit_lines(m)
+        lines.append(f"- Each seed (MR sampler): {each}.")
+    masses = [e.metrics["heatmap_mass"] for e in evs if e.metrics.get("heatmap_mass")]
+    if masses:
+        parts = ("mass_near_truth", "mass_near_modes", "background_mass")
+        share = mean_block([{k: m[k]["mean"] for k in parts if k in m} for m in masses], parts)
+        lines.append(
+            "- The heatmap as a distribution (mean over scenes): "
+            f"{pct(share.get('mass_near_truth'))} of its mass within 2 m of the true endpoint, "
+            f"{pct(share.get('mass_near_modes'))} "
+            f"within 2 m of its {masses[0].get('sampler', 'mr')} endpoints, "
+            f"{pct(share.get('background_mass'))} farther than 5 m from both (background: what "
+            "pulls KMeans centroids off the modes)."
+        )
+    return lines + [line for e in evs for line in kmeans_fit_lines(e.metrics)]
 
 
 def _portable(override: str) -> str:

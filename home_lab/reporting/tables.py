@@ -30,6 +30,7 @@ from home_lab.reporting.cells import (
     metrics_source,
     pick_runs,
     row,
+    scored_evaluations,
     scored_split,
     split_words,
     unattributed,
@@ -40,6 +41,11 @@ from home_lab.reporting.latex import Layout, comment_block, escape, format_value
 #: Sweeps whose image-heatmap run the sampling tables and figures read, preferred first
 #: (``sampling`` today; ``table3_sampling``, ``tradeoff``, ``table1``: runs of earlier versions).
 HEATMAP_SWEEPS = ("sampling", "table3_sampling", "tradeoff", "table1", "table2_output")
+
+
+def heatmap_evaluations(records: Sequence[RunRecord]) -> list[RunRecord]:
+    """The evaluations that the image-heatmap cells of the sampling tables read, one per seed."""
+    return scored_evaluations(pick_runs(records, "heatmap", HEATMAP_SWEEPS))
 
 
 @dataclass(frozen=True)
