@@ -208,11 +208,14 @@ def test_calibration_lines() -> None:
         "calibration": {"ece": 0.73, "sampler": "mr", "binning": "quantile"},
         "calibration_after": {"ece": 0.05, "miss_power": 0.1},
     }
-    val = RunRecord(Path("runs/val"), "evaluation", "ok", metrics={"split": "val", "samplers": {}})
-    test = RunRecord(Path("runs/test"), "evaluation", "ok", metrics=metrics)
+    val = RunRecord(Path("runs/val"), "evaluation", "ok", model="heatmap",
+                    metrics={"split": "val", "samplers": {}})  # fmt: skip
+    test = RunRecord(Path("runs/test"), "evaluation", "ok", model="heatmap", metrics=metrics)
     lines = calibration_lines([val, test])
     text = "\n".join(lines)
     assert "| mr | 2.000 | 4.000 -> 3.250 | 2.500 -> 2.125 |" in lines
     assert "| nms |" not in text  # no calibrated values
     assert "0.730 -> 0.050" in text and "runs/val" in text
     assert calibration_lines([val])[0].startswith("No calibrated evaluation")
+    other = RunRecord(Path("runs/t2"), "evaluation", "ok", model="regression", metrics=metrics)
+    assert calibration_lines([val, other])[0].startswith("No calibrated evaluation")  # heatmap's
