@@ -211,7 +211,7 @@ def protocol_line(result: TableResult) -> str:
     fitted the calibration is not one of them)."""
     seen = set()
     for spec, row in zip(result.rows, result.runs, strict=True):
-        for unit in row:
+        for unit in (u for u in row if u.ok):  # an unfinished run gives no cell
             rec = unit if unit.kind == "evaluation" else metrics_evaluation(unit, spec.sampler)
             if rec is None or not rec.metrics:
                 seen.add("the val split (the training run's own validation metrics)")
@@ -223,7 +223,7 @@ def protocol_line(result: TableResult) -> str:
                 which = "no checkpoint: constant velocity"
             seen.add(f"the {rec.metrics.get('split', '?')} split ({which})")
     if not seen:
-        return "Scored on: validation metrics of the training runs (no evaluation run)."
+        return "Scored on: nothing yet (no finished run)."
     return "Scored on: " + "; ".join(sorted(seen)) + "."
 
 

@@ -324,9 +324,10 @@ def build_table(records: Sequence[RunRecord], spec: TableSpec) -> TableResult:
 
 
 def scored_on(result: TableResult) -> str | None:
-    """The split(s) our cells were scored on, in words (None: no run found)."""
+    """The split(s) our cells were scored on, in words (None: no finished run found)."""
+    # an unfinished run gives no cell
     splits = {scored_split(run, r.sampler) for r, runs in zip(result.rows, result.runs, strict=True)
-              for run in runs}  # fmt: skip
+              for run in runs if run.ok}  # fmt: skip
     return split_words(splits)
 
 

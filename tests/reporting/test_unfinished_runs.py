@@ -11,6 +11,7 @@ import os
 from datetime import UTC, datetime
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 import yaml
@@ -18,7 +19,7 @@ from hydra import compose, initialize_config_dir
 from hydra.core.hydra_config import HydraConfig
 from hydra.core.utils import JobReturn, JobStatus
 from omegaconf import open_dict
-from report_runs import REPO, write_train_run
+from report_runs import REPO, set_run_data, write_eval_run, write_train_run
 
 from home_lab.reporting import curves
 from home_lab.reporting.build import build_report
@@ -154,3 +155,25 @@ def test_the_tradeoff_note_names_an_unfinished_runs_reason_once(tmp_path: Path) 
     assert points == []
     assert note.startswith("L=0-7: ") and note.count("L=") == 1
     assert "2 of 16 epochs validated" in note
+
+
+def test_an_unfinished_run_adds_no_split_to_a_caption(tmp_path: Path) -> None:
+    """The regression model is scored on test; the heatmap models train: Table II's caption
+    and "Scored on" line name the test split only (an unfinished run gives no cell, so no
+    "val" from its missing evaluation), and Table III, with no finished run, names none."""
+    val = {"minFDE_1": 3.0, "MR_1": 0.5, "minFDE_6": 1.2, "MR_6": 0.1}
+    reg = write_train_run(tmp_path / "runs" / "1", "regression", "table2_output", 0, val)
+    ev = tmp_path / "runs" / "evaluate" / "table2_output-1"
+    write_eval_run(ev, reg, "regression", 0, np.random.default_rng(0), ("regression",))
+    set_run_data(ev, "synth", split="test")
+    unfinished_run(tmp_path / "runs" / "0", "heatmap", 0, steps=2500, epochs_validated=2)
+    build_report([tmp_path / "runs"], tmp_path / "report", with_qualitative=False)
+    t2 = (tmp_path / "report" / "table2_output.tex").read_text()
+    assert r"\caption{Ablation study on output representation (test split); Argoverse 1" in t2
+    t3 = (tmp_path / "report" / "table3_sampling.tex").read_text()
+    assert r"\caption{Ablation study on trajectory sampling; Argoverse 1 metric rules}" in t3
+    text = (tmp_path / "report" / "README.md").read_text()
+    table2 = text.split("## Ablation study on output representation\n")[1].split("\n## ")[0]
+    assert "Scored on: the test split (the checkpoint chosen on val).\n" in table2
+    table3 = text.split("## Ablation study on trajectory sampling\n")[1].split("\n## ")[0]
+    assert "Scored on: nothing yet (no finished run).\n" in table3
