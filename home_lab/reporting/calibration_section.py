@@ -55,12 +55,13 @@ def calibration_lines(records: Sequence[RunRecord]) -> list[str]:
     ]
     for label in sorted(evs[0].metrics.get("samplers") or {}, key=sampler_order):
         entries = [(e.metrics.get("samplers") or {}).get(label) for e in evs]
-        cals = [x.get("calibrated") if isinstance(x, dict) else None for x in entries]
-        if not all(isinstance(c, dict) for c in cals):
+        cals = [x["calibrated"] for x in entries
+                if isinstance(x, dict) and isinstance(x.get("calibrated"), dict)]  # fmt: skip
+        if len(cals) < len(evs):  # some seed has no calibrated values for this sampler
             continue
         raw, cal = mean_block(entries, KEYS), mean_block(cals, KEYS)
         cells = [f"{_num(raw.get(k))} -> {_num(cal.get(k))}" for k in KEYS]
-        powers = " / ".join(_num(c.get("power")) for c in cals)  # type: ignore[union-attr]
+        powers = " / ".join(_num(c.get("power")) for c in cals)
         lines.append(f"| {label} | {powers} | " + " | ".join(cells) + " |")
     before = mean_block([e.metrics.get("calibration") for e in evs], ("ece",))
     after = mean_block([e.metrics.get("calibration_after") for e in evs], ("ece",))

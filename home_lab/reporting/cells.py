@@ -130,8 +130,8 @@ def scored_evaluations(runs: Sequence[RunRecord], label: str = "mr") -> list[Run
 
 
 def sources(evs: Sequence[RunRecord]) -> str:
-    """ "From `<run>/metrics.json`" for one evaluation; for several (one per seed), that the
-    numbers are their means, with the seeds and the runs."""
+    """Where a section's numbers come from: one evaluation's metrics.json, or, for several
+    (one per seed), that the numbers are their means, with the seeds and the runs."""
     names = ", ".join(f"`{e.label()}/metrics.json`" for e in evs)
     if len(evs) == 1:
         return f"From {names}"

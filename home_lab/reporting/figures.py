@@ -84,13 +84,13 @@ def tradeoff_points(records: Sequence[RunRecord]) -> tuple[list[tuple[int, float
 
 def _ranges(values: Sequence[int]) -> str:
     """[0, 1, 2, 5] -> "0-2, 5"."""
-    out: list[str] = []
+    runs: list[list[int]] = []  # [first, last] of each run of consecutive values
     for v in values:
-        if out and int(out[-1].split("-")[-1]) == v - 1:
-            out[-1] = f"{out[-1].split('-')[0]}-{v}"
+        if runs and runs[-1][1] == v - 1:
+            runs[-1][1] = v
         else:
-            out.append(str(v))
-    return ", ".join(out)
+            runs.append([v, v])
+    return ", ".join(str(a) if a == b else f"{a}-{b}" for a, b in runs)
 
 
 def tradeoff_figure(records: Sequence[RunRecord], out: Path) -> Figure:

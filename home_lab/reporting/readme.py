@@ -16,6 +16,7 @@ from home_lab.reporting.cells import (
     pick_runs,
     run_metrics,
     sampler_order,
+    scored_evaluations,
     sources,
 )
 from home_lab.reporting.claims import expectations, pct
@@ -105,7 +106,7 @@ def diagnostics(records: Sequence[RunRecord]) -> list[str]:
     """Numbers that tell noise, model and data apart when a claim does not show; over several
     seeds, their means, the seeds' spread in the noise and each seed's headline numbers."""
     runs = pick_runs(records, "heatmap", HEATMAP_SWEEPS)
-    evs = heatmap_evaluations(records)
+    evs = scored_evaluations(runs)  # heatmap_evaluations(records), with the runs kept
     if not evs:
         return ["No heatmap evaluation: nothing to diagnose."]
     n = int(evs[0].metrics.get("num_samples") or 0)
