@@ -125,8 +125,8 @@ def reference_lines(records: Sequence[RunRecord]) -> tuple[dict[str, dict[str, f
     the notes say which are missing."""
     refs: dict[str, dict[str, float]] = {}
     notes: list[str] = []
-    evs = [r for r in records if r.kind == "evaluation" and r.ok and r.data == "synth"]
-    evs = [e for e in evs if isinstance((e.metrics.get("oracle") or {}).get("mr"), dict)]
+    synth = [r for r in records if r.kind == "evaluation" and r.ok and r.data == "synth"]
+    evs = [e for e in synth if isinstance((e.metrics.get("oracle") or {}).get("mr"), dict)]
     evs.sort(key=lambda e: e.metrics.get("split") != "val")
     if evs:
         split = evs[0].metrics.get("split", "?")
@@ -134,6 +134,11 @@ def reference_lines(records: Sequence[RunRecord]) -> tuple[dict[str, dict[str, f
             mr = (evs[0].metrics.get(name) or {}).get("mr")
             if isinstance(mr, dict):
                 refs[f"{name} ({split})"] = {m: float(mr[m]) for m in CURVE_METRICS if m in mr}
+    elif synth:  # the references are rasterized on the model's heatmap grid
+        notes.append(
+            "no oracle: the oracle is scored beside a heatmap model, and none of the "
+            f"{len(synth)} evaluations on the synthetic world is of a heatmap model"
+        )
     else:
         notes.append(
             "no oracle: no evaluation on the synthetic world (python -m home_lab.evaluate)"

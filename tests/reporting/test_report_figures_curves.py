@@ -236,3 +236,18 @@ def test_training_loss_keeps_the_resumed_attempts_rows() -> None:
     assert rows["step"].tolist() == [0, 10, 20, 30, 40]
     assert rows["train/loss"].tolist() == [5.0, 4.0, 3.5, 2.5, 1.5]
     assert figs.train_rows(log.drop(columns="train/loss")) is None
+
+
+def test_no_oracle_note_says_why_when_only_regression_was_scored(tmp_path: Path) -> None:
+    """A regression model's evaluation has no oracle (the references are rasterized on a
+    heatmap head's grid): the note says so, not that nothing was evaluated."""
+    rng = np.random.default_rng(5)
+    train = write_train_run(tmp_path / "runs" / "r0", "regression", 6, 0, _val(rng))
+    ev = tmp_path / "runs" / "eval"
+    metrics = write_eval_run(ev, train, "regression", 0, rng)
+    metrics["oracle"] = None  # what evaluate writes for a model without a heatmap grid
+    (ev / "metrics.json").write_text(json.dumps(metrics))
+    refs, notes = figs.reference_lines(collect_runs([tmp_path / "runs"]))
+    assert not [k for k in refs if k.startswith("oracle")]
+    assert any("none of the 1 evaluations" in n and "heatmap model" in n for n in notes)
+    assert not any("no evaluation on the synthetic world" in n for n in notes)
