@@ -136,8 +136,8 @@ def reference_lines(records: Sequence[RunRecord]) -> tuple[dict[str, dict[str, f
                 refs[f"{name} ({split})"] = {m: float(mr[m]) for m in CURVE_METRICS if m in mr}
     elif synth:  # the references are rasterized on the model's heatmap grid
         notes.append(
-            "no oracle: the oracle is scored beside a heatmap model, and none of the "
-            f"{len(synth)} evaluations on the synthetic world is of a heatmap model"
+            f"no oracle: none of the {len(synth)} evaluations on the synthetic world has "
+            "oracle numbers (they are scored beside a heatmap model only)"
         )
     else:
         notes.append(
