@@ -35,6 +35,7 @@ from functools import partial
 
 import torch
 from torch import nn
+from torch.utils.flop_counter import FlopCounterMode
 
 from home_lab.geometry import Grid
 from home_lab.losses import focal_loss, gaussian_target
@@ -86,7 +87,8 @@ def _build(case: Case) -> tuple[nn.Module, int, int, float]:
 def run_case(case: Case) -> dict[str, float]:
     """One case in this process: ``ms`` / ``best`` median and best wall ms per sample, ``cpu``
     process CPU ms per sample, ``peak`` MiB (peak CUDA allocation on a GPU, else the process's
-    peak RSS), ``before`` RSS MiB before the timed steps, ``params`` millions."""
+    peak RSS), ``before`` RSS MiB before the timed steps, ``params`` millions, ``gflop``
+    the GFLOP of one sample's step (forward and backward; NaN when compiled)."""
     if case.threads is not None:
         torch.set_num_threads(case.threads)
     torch.manual_seed(0)
@@ -119,6 +121,11 @@ def run_case(case: Case) -> dict[str, float]:
         opt.step()
 
     step()  # warm-up (and compilation)
+    gflop = float("nan")
+    if not case.compile:  # the FLOPs of one step, counted by torch per op (matmuls, convs)
+        with FlopCounterMode(display=False) as counter:
+            step()
+        gflop = counter.get_total_flops() / B / 1e9
     if dev.type == "cuda":
         torch.cuda.synchronize()
         torch.cuda.reset_peak_memory_stats()
@@ -143,6 +150,7 @@ def run_case(case: Case) -> dict[str, float]:
         "peak": peak,
         "before": rss_before,
         "params": params,
+        "gflop": gflop,
     }
 
 
@@ -257,13 +265,14 @@ def main() -> None:
     )
     print(
         f"{'case':34s} {'params M':>9s} {'best ms/smp':>11s} {'median ms':>10s} "
-        f"{'CPU ms':>9s} {'samples/s':>10s} {mem:>14s}"
+        f"{'CPU ms':>9s} {'samples/s':>10s} {mem:>14s} {'GFLOP/smp':>10s} {'GFLOP/s':>8s}"
     )
     for case in cases:
         r = run_isolated(case)
         print(
             f"{case.name:34s} {r['params']:9.2f} {r['best']:11.1f} {r['ms']:10.1f} "
-            f"{r['cpu']:9.1f} {1e3 / r['best']:10.2f} {r['peak']:14.0f}",
+            f"{r['cpu']:9.1f} {1e3 / r['best']:10.2f} {r['peak']:14.0f} {r['gflop']:10.2f} "
+            f"{r['gflop'] / r['best'] * 1e3:8.1f}",
             flush=True,
         )
 

@@ -10,6 +10,9 @@ out: reports              # the report folder
 qualitative: true         # draw the qualitative panels (loads one heatmap checkpoint)
 scenes: [0, 1, 2]         # validation scene indices of those panels
 qualitative_scene: null   # an Argoverse 2 scenario folder drawn beside them (null: none)
+pack: false               # true: copy what the report read of each finished run (no checkpoints
+                          # or data) to <out>/runs/, which runs=<out>/runs rebuilds it from:
+                          #   python -m home_lab.report runs=multirun/reproduce/medium-synth out=reports/medium pack=true
 
 hydra:
   run:
@@ -29,6 +32,8 @@ hydra:
         qualitative=BOOL         draw the qualitative panels of one heatmap run (default true)
         scenes=[I,...]           its validation scene indices (default [0,1,2])
         qualitative_scene=DIR    an Argoverse 2 scenario folder drawn beside them (default null)
+        pack=BOOL                copy what it read of each finished run to OUT/runs/ (no
+                                 checkpoints or data; runs=OUT/runs rebuilds it; default false)
 
       Example:
         python -m home_lab.report runs=[multirun,runs] out=reports qualitative=false

@@ -20,6 +20,12 @@ dry_run: false              # print the commands only
 resume: false               # true: keep finished runs and evaluations, continue stopped runs
                             # (the same options as the run that stopped)
 train_overrides: []         # overrides for every training run, e.g. '["trainer.max_epochs=1"]'
+sweep_overrides: []         # overrides for the sweeps only, e.g. '["head=heatmap,regression"]'
+                            # (some of table2_output's jobs: the command line wins over a sweep's
+                            # own hydra.sweeper.params)
+pack: false                 # true: one piece of a reproduction run in pieces (each in its own
+                            # work folder): the report also reads the pieces packed in <out>/runs
+                            # and packs this one there (no checkpoints or data: commit it)
 
 hydra:
   run:

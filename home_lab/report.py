@@ -11,7 +11,9 @@ Builds ``out/table2_output.tex``, ``out/table3_sampling.tex``, ``out/table1.tex`
 layout, then the paper's values; Argoverse 1 metric rules), ``out/table_av2.tex`` (the
 Argoverse 2 leaderboard layout and its rules, published AV2 validation numbers beside ours),
 ``out/fig_*.png`` and ``out/README.md`` from the runs'
-``metrics.json`` files (:func:`home_lab.reporting.build.build_report`).
+``metrics.json`` files (:func:`home_lab.reporting.build.build_report`). ``pack=true`` also
+copies what it read of each finished run to ``out/runs/`` (no checkpoints or data), from
+which ``runs=<out>/runs`` rebuilds it on any clone (:mod:`home_lab.reporting.pack`).
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ from omegaconf.errors import OmegaConfBaseException
 
 from home_lab.config import CONFIG_DIR
 from home_lab.reporting.build import Report, build_report
+from home_lab.reporting.pack import pack_runs
 
 #: The configs (absolute: Hydra reads a relative config_path as a package when ``main`` is
 #: called in-process instead of as ``python -m``).
@@ -42,6 +45,7 @@ class ReportOptions:
     qualitative: bool = MISSING
     scenes: list[int] = MISSING
     qualitative_scene: str | None = MISSING
+    pack: bool = MISSING
 
 
 def options(cfg: DictConfig) -> ReportOptions:
@@ -83,6 +87,11 @@ def report(opts: ReportOptions, command: str = "python -m home_lab.report") -> R
     print(f"wrote {result.readme} and {n_tables} tables from {n_runs} runs")
     for fig in result.figures:
         print(f"  {fig.name}: {fig.path or 'missing: ' + str(fig.note)}")
+    if opts.pack:
+        packed = pack_runs(result.records, [Path(p) for p in opts.runs], Path(opts.out) / "runs")
+        print(packed.summary())
+        if packed.conflicts:
+            raise SystemExit(1)
     return result
 
 

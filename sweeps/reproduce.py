@@ -30,7 +30,9 @@ the others go on, the report then marks its cells missing and says why):
    (``calibration_from``); on Argoverse the paper's last checkpoint scored on val, KMeans at
    the paper's power 1;
 4. ``python -m home_lab.report runs=<sweep dir> out=<out>`` (``reports/`` at demo scale,
-   ``reports/<scale>`` otherwise: :func:`report_dir`).
+   ``reports/<scale>`` otherwise: :func:`report_dir`); with ``pack=true``,
+   ``runs=[<out>/runs,<work>] ... pack=true``: the report of this piece and of the earlier
+   ones packed in ``<out>/runs``, to which this one is added (:mod:`home_lab.reporting.pack`).
 
 Everything goes under ``work`` (default ``multirun/reproduce/<scale>-<data>``), the log of
 each step in ``<work>/logs/``.
@@ -43,6 +45,17 @@ calibration were written (:func:`evaluated`); the report is always rebuilt. The 
 sweep that an earlier piece finished are evaluated before the sweep trains the rest, so a
 reproduction run in pieces has test-split numbers of its finished models long before its
 last job ends.
+
+``pack=true`` is for a reproduction run in pieces on machines that keep nothing between them
+(a seed at a time, each piece in its own ``work`` folder): what the report reads of each
+finished run, kilobytes without checkpoints or data, is packed into ``<out>/runs``, which can
+be committed, and each piece's report reads the pieces packed before it::
+
+    python sweeps/reproduce.py scale=medium seeds=[1] work=multirun/reproduce/medium-seed1 pack=true
+
+``sweep_overrides`` go to the sweeps only, after their own options, so that a piece can train
+some of a sweep's jobs: ``'sweep_overrides=["head=heatmap,regression"]'`` (Hydra's command
+line wins over a sweep config's ``hydra.sweeper.params``).
 """
 
 from __future__ import annotations
@@ -260,15 +273,18 @@ def main(a: DictConfig) -> None:
         if a.resume and not a.dry_run:  # jobs an earlier piece finished: scored before the
             ok &= evaluate_jobs(trained_jobs(sweep_dir), *protocol, a)  # rest trains (hours)
         ok &= step(sweep, ["home_lab.train", "-m", f"+sweep={sweep}", f"seed={seeds}",
-                           f"hydra.sweep.dir={sweep_dir}", *LAUNCHERS[a.launcher], *base],
-                   logs, a.dry_run, a.resume)  # fmt: skip
+                           f"hydra.sweep.dir={sweep_dir}", *LAUNCHERS[a.launcher], *base,
+                           *map(str, a.sweep_overrides)], logs, a.dry_run, a.resume)  # fmt: skip
         jobs = [] if a.dry_run else trained_jobs(sweep_dir)
         ok &= evaluate_jobs(jobs, *protocol, a)  # (resume=true: those scored above are kept)
     runs = work.relative_to(REPO) if work.is_relative_to(REPO) else work  # as the report says
     scene = (
         a.qualitative_scene if a.qualitative_scene and Path(a.qualitative_scene).is_dir() else None
     )
-    report = ["home_lab.report", f"runs={runs}", f"out={out}"]
+    if a.pack:  # one piece of a reproduction: the earlier pieces packed in <out>/runs, and this
+        report = ["home_lab.report", f"runs=[{out / 'runs'},{runs}]", f"out={out}", "pack=true"]
+    else:
+        report = ["home_lab.report", f"runs={runs}", f"out={out}"]
     report += [f"qualitative_scene={scene}"] if scene else []
     ok &= step("report", report, logs, a.dry_run)
     print(f"report: {out / 'README.md'}" + ("" if ok else " (some steps failed: see above)"))

@@ -288,3 +288,27 @@ def test_reproduce_writes_each_scale_to_its_own_report(
     run_entry_point(_reproduce_main(), "reproduce.py", [f"scale={scale}", "dry_run=true"])  # type: ignore[arg-type]
     report = [line for line in capsys.readouterr().out.splitlines() if "home_lab.report" in line]
     assert len(report) == 1 and f" out={out} " in report[0] + " "
+
+
+def test_a_reproduction_piece_reports_with_the_packed_pieces(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """pack=true: the piece's report reads <out>/runs (the earlier pieces) beside its work
+    folder and packs it there (dry run; the packing itself: tests/reporting/test_report_pack)."""
+    args = ["scale=medium", "seeds=[1]", "work=multirun/reproduce/medium-seed1", "pack=true"]
+    run_entry_point(_reproduce_main(), "reproduce.py", [*args, "dry_run=true"])  # type: ignore[arg-type]
+    (report,) = [ln for ln in capsys.readouterr().out.splitlines() if "home_lab.report" in ln]
+    assert " runs=[reports/medium/runs,multirun/reproduce/medium-seed1] " in report
+    assert report.split()[-1] == "pack=true" or " pack=true " in report
+
+
+def test_sweep_overrides_reach_the_sweeps_only(capsys: pytest.CaptureFixture[str]) -> None:
+    """sweep_overrides end each sweep's command (where Hydra's command line beats the sweep
+    config's params: tests/reporting/test_launchers runs head=heatmap,regression as two jobs)
+    and no single training run's (a sweep value there would be an error)."""
+    args = ["scale=medium", "only=[table2_output]", 'sweep_overrides=["head=heatmap,regression"]']
+    run_entry_point(_reproduce_main(), "reproduce.py", [*args, "dry_run=true"])  # type: ignore[arg-type]
+    lines = [ln for ln in capsys.readouterr().out.splitlines() if "home_lab.train" in ln]
+    (sweep,) = [ln for ln in lines if "+sweep=table2_output" in ln]
+    assert sweep.endswith(" head=heatmap,regression")
+    assert all("head=" not in ln for ln in lines if ln != sweep)

@@ -288,6 +288,7 @@ def metrics_json(
         "kind": "evaluation",
         "checkpoint": str(cfg.ckpt_path),
         "train_run": None if train_run is None else str(train_run),
+        "run_dir": str(cfg.run_dir),  # with train_run: finds the training run of a moved tree
         "model": module.kind,
         "data": data,
         "rules": rules_name(data),

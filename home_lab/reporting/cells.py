@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 from home_lab.reporting.collect import RunRecord
@@ -82,13 +83,25 @@ def unattributed(records: Sequence[RunRecord], sweeps: Sequence[str]) -> list[Ru
 
 
 def newest_sweep(runs: Sequence[RunRecord]) -> list[RunRecord]:
-    """The runs of the most recent Hydra sweep folder among ``runs`` (a re-run of a sweep
-    replaces the older one instead of being averaged with it as if it were more seeds)."""
+    """Of several Hydra sweep folders among ``runs``, for each seed the runs of the most recent
+    folder that has that seed: a re-run of a seed replaces the older one instead of being
+    averaged with it as if it were another seed, and a folder of other seeds (a reproduction
+    run seed by seed, :mod:`home_lab.reporting.pack`) adds to it. A folder's time is the
+    latest start its jobs recorded (``job_status.json``; a copied or checked-out folder keeps
+    it), else its ``multirun.yaml``'s modification time."""
     dirs = {r.sweep_dir for r in runs if r.sweep_dir is not None}
     if len(dirs) <= 1:
         return list(runs)
-    newest = max(dirs, key=lambda d: ((d / "multirun.yaml").stat().st_mtime, str(d)))
-    return [r for r in runs if r.sweep_dir in (None, newest)]
+
+    def when(d: Path) -> tuple[str, float, str]:
+        started = [r.started for r in runs if r.sweep_dir == d and r.started]
+        return (max(started, default=""), (d / "multirun.yaml").stat().st_mtime, str(d))
+
+    newest: dict[int | None, Path] = {}
+    for d in sorted(dirs, key=when):  # oldest first: a later folder replaces the seed's
+        for seed in {r.seed for r in runs if r.sweep_dir == d}:
+            newest[seed] = d
+    return [r for r in runs if r.sweep_dir is None or newest.get(r.seed) == r.sweep_dir]
 
 
 def sampler_order(label: str) -> tuple[int, str]:

@@ -13,6 +13,7 @@ unfinished training run's record says how far its CSV log shows it got (:func:`p
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
@@ -59,8 +60,12 @@ class RunRecord:
         overrides: the command-line overrides that made it.
         metrics: the parsed metrics.json ({} unless ok).
         train_run: for an evaluation, the training run directory it evaluated.
+        moved_train_run: for an evaluation whose tree was moved since it ran (a packed
+            report, :mod:`home_lab.reporting.pack`), where its training run lies now if it kept
+            its place beside the evaluation (:func:`moved_path`).
         evaluations: for a training run, the evaluations of its checkpoints.
         sweep_dir: the Hydra sweep folder (holding ``multirun.yaml``) of a multirun job.
+        started: when its sweep job started (``job_status.json``: ``YYYY-MM-DD HH:MM:SS UTC``).
         scale: what the run's preset sets, in physical units (see :func:`describe_scale`).
         train_samples: training samples an epoch draws (``data.max_train_samples``, else the
             synthetic world's ``data.source.n_train``; None when neither is known).
@@ -84,6 +89,8 @@ class RunRecord:
     sweep_dir: Path | None = None
     scale: str | None = None
     train_samples: int | None = None
+    moved_train_run: Path | None = None
+    started: str | None = None
 
     @property
     def ok(self) -> bool:
@@ -289,6 +296,8 @@ def read_run(run: Path) -> RunRecord:
     rec = RunRecord(path=run, kind=kind, status=status, error=error, overrides=overrides)
     if (run.parent / "multirun.yaml").is_file():
         rec.sweep_dir = run.parent
+    if (run / STATUS_FILE).is_file():
+        rec.started = str(_read_json(run / STATUS_FILE).get("started") or "") or None
     if status == "ok":
         rec.metrics = metrics
     if cfg is not None:
@@ -306,12 +315,20 @@ def read_run(run: Path) -> RunRecord:
             rec.train_run = Path(str(metrics["train_run"]))
         elif metrics.get("checkpoint"):
             rec.train_run = Path(str(metrics["checkpoint"])).parent.parent
+        if rec.train_run is not None and metrics.get("run_dir"):
+            rec.moved_train_run = moved_path(rec.train_run, Path(str(metrics["run_dir"])), run)
     if isinstance(metrics.get("seed"), int):
         rec.seed = int(metrics["seed"])
     rec.overrides = [str(o) for o in metrics.get("overrides", [])] or rec.overrides
     recorded = metrics.get("rules")
     rec.rules = str(recorded) if isinstance(recorded, str) else rules_name(rec.data)
     return rec
+
+
+def moved_path(target: Path, recorded_dir: Path, current_dir: Path) -> Path:
+    """Where ``target`` lies now if it kept its place relative to a run folder recorded as
+    ``recorded_dir`` and found at ``current_dir`` (the tree holding both was moved)."""
+    return current_dir / os.path.relpath(target, recorded_dir)
 
 
 def _is_run_dir(path: Path) -> bool:
@@ -339,6 +356,9 @@ def collect_runs(roots: list[Path]) -> list[RunRecord]:
     for rec in records:
         if rec.kind == "evaluation" and rec.train_run is not None:
             train = by_path.get(rec.train_run.resolve())
+            if train is None and rec.moved_train_run is not None:  # a moved or packed tree
+                train = by_path.get(rec.moved_train_run.resolve())
+                rec.train_run = rec.train_run if train is None else train.path
             if train is not None:
                 train.evaluations.append(rec)
                 rec.sweep = rec.sweep or train.sweep

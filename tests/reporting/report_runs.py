@@ -109,6 +109,7 @@ def write_eval_run(
         "kind": "evaluation",
         "checkpoint": str(train_run / "checkpoints" / "best.ckpt"),
         "train_run": str(train_run),
+        "run_dir": str(run),
         "model": model,
         "data": "synth",
         "split": "val",

@@ -57,9 +57,10 @@ def test_the_commands_are_found() -> None:
 def test_documented_report_command(args: list[str], workdir: Path) -> None:
     run_entry_point(report_main, "home_lab.report", args)
     out = workdir / _value(args, "out", "reports")
+    top = Path(_value(args, "out", "reports")).parts[0]
     text = (out / "README.md").read_text()
     assert "python -m home_lab.report" in text and (out / "table2_output.tex").is_file()
-    left = {p.name for p in workdir.iterdir()} - {"multirun", "runs", "tests", out.name}
+    left = {p.name for p in workdir.iterdir()} - {"multirun", "runs", "tests", top}
     assert not left, f"the entry point wrote {left} into the working directory"
 
 

@@ -1,0 +1,122 @@
+"""A packed report (``python -m home_lab.report ... pack=true``) rebuilds the same tables from
+its ``runs/`` folder anywhere, a reproduction's pieces add up seed by seed, and a packed run
+is never replaced."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+from report_runs import run_entry_point, write_eval_run, write_train_run
+
+from home_lab.report import main as report_main
+from home_lab.reporting.build import build_report
+from home_lab.reporting.collect import collect_runs
+from home_lab.reporting.pack import RUN_FILES
+
+VAL = {"minFDE_1": 3.0, "MR_1": 0.5, "minFDE_6": 1.2, "MR_6": 0.1}
+
+
+def piece(work: Path, seeds: tuple[int, ...], started: str, mr6: float, rng_seed: int) -> Path:
+    """A reproduction's work folder: a table2_output sweep of ``seeds`` (heatmap and
+    regression jobs, their start time ``started``), a checkpoint file, one evaluation."""
+    rng = np.random.default_rng(rng_seed)
+    sweep = work / "table2_output"
+    job = 0
+    for seed in seeds:
+        for head in ("heatmap", "regression"):
+            run = write_train_run(sweep / str(job), head, "table2_output", seed,
+                                  {**VAL, "MR_6": mr6 + 0.01 * seed})  # fmt: skip
+            status = json.loads((run / "job_status.json").read_text())
+            (run / "job_status.json").write_text(json.dumps({**status, "started": started}))
+            (run / "checkpoints").mkdir()
+            (run / "checkpoints" / "best.ckpt").write_bytes(b"weights")
+            (run / "logs").mkdir()
+            (run / "logs" / "metrics.csv").write_text("epoch,step,val/MR_6\n0,9,0.2\n")
+            if head == "heatmap":
+                write_eval_run(work / "evaluate" / f"table2_output-{job}", run, head, seed, rng)
+            job += 1
+    (sweep / "multirun.yaml").write_text("hydra: {}\n")
+    return work
+
+
+def report(runs: list[Path], out: Path, pack: bool) -> None:
+    args = [f"runs=[{','.join(map(str, runs))}]", f"out={out}", "qualitative=false"]
+    run_entry_point(report_main, "home_lab.report", [*args, f"pack={str(pack).lower()}"])
+
+
+def test_a_packed_report_rebuilds_the_same_tables_from_a_copy(tmp_path: Path) -> None:
+    work = piece(tmp_path / "multirun" / "medium-seed0", (0,), "2026-12-18 05:00:00 UTC", 0.1, 0)
+    report([work], tmp_path / "reports", pack=True)
+    packed = tmp_path / "reports" / "runs"
+    # only what the report reads: no checkpoints
+    files = sorted(str(p.relative_to(packed)) for p in packed.rglob("*") if p.is_file())
+    assert not [f for f in files if f.endswith(".ckpt")]
+    assert "medium-seed0/table2_output/multirun.yaml" in files
+    assert {f.split("/", 3)[-1] for f in files if "/table2_output/0/" in f} == {
+        n for n in RUN_FILES if (work / "table2_output" / "0" / n).is_file()
+    }
+    # a clone elsewhere, the original tree gone: the evaluation finds its training run
+    clone = tmp_path / "clone" / "runs"
+    shutil.copytree(packed, clone)
+    shutil.rmtree(tmp_path / "multirun")
+    records = collect_runs([clone])
+    (ev,) = [r for r in records if r.kind == "evaluation"]
+    heat = next(r for r in records if r.kind == "train" and r.model == "heatmap")
+    assert ev.train_run == heat.path and heat.evaluations == [ev]
+    build_report([clone], tmp_path / "again", with_qualitative=False)
+    for table in ("table2_output.tex", "table3_sampling.tex", "table1.tex"):
+        assert tabular(tmp_path / "again" / table) == tabular(tmp_path / "reports" / table)
+
+
+def tabular(tex: Path) -> list[str]:
+    """A table's LaTeX without its provenance comments (which name the run folders)."""
+    lines = [line for line in tex.read_text().splitlines() if not line.startswith("%")]
+    assert any("&" in line for line in lines), tex
+    return lines
+
+
+def test_pieces_of_other_seeds_add_up_and_a_rerun_replaces_its_seed(tmp_path: Path) -> None:
+    # seed 0, seeds 1 and 2, then seed 0 again (a rerun): started times order them, not mtimes
+    first = piece(tmp_path / "a" / "seed0", (0,), "2026-12-18 05:00:00 UTC", 0.50, 0)
+    second = piece(tmp_path / "b" / "seed12", (1, 2), "2026-12-19 05:00:00 UTC", 0.10, 1)
+    rerun = piece(tmp_path / "c" / "seed0-again", (0,), "2026-12-20 05:00:00 UTC", 0.20, 2)
+    for work, mtime in ((first, 3.0e9), (second, 2.0e9), (rerun, 1.0e9)):
+        os.utime(work / "table2_output" / "multirun.yaml", (mtime, mtime))
+    report([first], tmp_path / "reports", pack=True)
+    packed = tmp_path / "reports" / "runs"
+    report([packed, second, rerun], tmp_path / "reports", pack=True)
+    report([packed], tmp_path / "rebuilt", pack=False)
+    for out in ("reports", "rebuilt"):
+        tex = (tmp_path / out / "table2_output.tex").read_text()
+        row = next(line for line in tex.splitlines() if "Scalar & Regression" in line)
+        # the regressions' (unevaluated) val MR_6: seed 0 of the rerun (0.20), seeds 1 and 2
+        # (0.11, 0.12): 14.3%; with the first seed 0 (0.50) instead it would be 24.3%
+        assert row.split("&")[-1].strip(" \\") == "14.3", row
+
+
+def test_a_packed_run_is_never_replaced(tmp_path: Path) -> None:
+    first = piece(tmp_path / "a" / "work", (0,), "2026-12-18 05:00:00 UTC", 0.10, 0)
+    report([first], tmp_path / "reports", pack=True)
+    packed = tmp_path / "reports" / "runs" / "work" / "table2_output" / "0" / "metrics.json"
+    before = packed.read_bytes()
+    # another piece in a folder of the same name: its seed-1 job 0 would land on seed 0's
+    other = piece(tmp_path / "b" / "work", (1,), "2026-12-19 05:00:00 UTC", 0.30, 1)
+    with pytest.raises(SystemExit):
+        report([tmp_path / "reports" / "runs", other], tmp_path / "reports", pack=True)
+    assert packed.read_bytes() == before
+    # packing the same piece again changes nothing and succeeds
+    report([tmp_path / "reports" / "runs", first], tmp_path / "reports", pack=True)
+    assert packed.read_bytes() == before
+
+
+def test_unfinished_runs_are_not_packed(tmp_path: Path) -> None:
+    work = piece(tmp_path / "w", (0,), "2026-12-18 05:00:00 UTC", 0.10, 0)
+    (work / "table2_output" / "1" / "metrics.json").unlink()  # the regression still training
+    report([work], tmp_path / "reports", pack=True)
+    packed = tmp_path / "reports" / "runs" / "w" / "table2_output"
+    assert (packed / "0" / "metrics.json").is_file() and not (packed / "1").exists()
