@@ -24,7 +24,12 @@ from home_lab.reporting.collect import RunRecord
 from home_lab.reporting.figures import Figure
 from home_lab.reporting.kmeans_section import kmeans_fit_lines, kmeans_power_line
 from home_lab.reporting.latex import format_value
-from home_lab.reporting.tables import HEATMAP_SWEEPS, TableResult, heatmap_evaluations
+from home_lab.reporting.tables import (
+    HEATMAP_SWEEPS,
+    TableResult,
+    finished_runs,
+    heatmap_evaluations,
+)
 
 ORACLE_KEYS = ("minFDE_1", "MR_1", "minFDE_6", "MR_6")
 
@@ -211,18 +216,17 @@ def protocol_line(result: TableResult) -> str:
     evaluation each row's cells read (:func:`metrics_evaluation`; a val evaluation that only
     fitted the calibration is not one of them)."""
     seen = set()
-    for spec, row in zip(result.rows, result.runs, strict=True):
-        for unit in (u for u in row if u.ok):  # an unfinished run gives no cell
-            rec = unit if unit.kind == "evaluation" else metrics_evaluation(unit, spec.sampler)
-            if rec is None or not rec.metrics:
-                seen.add("the val split (the training run's own validation metrics)")
-                continue
-            ckpt = Path(str(rec.metrics.get("checkpoint", ""))).name
-            last = ckpt == "last.ckpt"
-            which = "the last checkpoint" if last else "the checkpoint chosen on val"
-            if unit.model == "constant_velocity":
-                which = "no checkpoint: constant velocity"
-            seen.add(f"the {rec.metrics.get('split', '?')} split ({which})")
+    for spec, unit in finished_runs(result):
+        rec = unit if unit.kind == "evaluation" else metrics_evaluation(unit, spec.sampler)
+        if rec is None or not rec.metrics:
+            seen.add("the val split (the training run's own validation metrics)")
+            continue
+        ckpt = Path(str(rec.metrics.get("checkpoint", ""))).name
+        last = ckpt == "last.ckpt"
+        which = "the last checkpoint" if last else "the checkpoint chosen on val"
+        if unit.model == "constant_velocity":
+            which = "no checkpoint: constant velocity"
+        seen.add(f"the {rec.metrics.get('split', '?')} split ({which})")
     if not seen:
         return "Scored on: nothing yet (no finished run)."
     return "Scored on: " + "; ".join(sorted(seen)) + "."

@@ -18,7 +18,7 @@ paper has no Argoverse 2 numbers.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -323,12 +323,15 @@ def build_table(records: Sequence[RunRecord], spec: TableSpec) -> TableResult:
     return result
 
 
+def finished_runs(result: TableResult) -> Iterator[tuple[RowSpec, RunRecord]]:
+    """Each row's finished runs with the row (an unfinished run gives no cell)."""
+    for spec, runs in zip(result.rows, result.runs, strict=True):
+        yield from ((spec, run) for run in runs if run.ok)
+
+
 def scored_on(result: TableResult) -> str | None:
     """The split(s) our cells were scored on, in words (None: no finished run found)."""
-    # an unfinished run gives no cell
-    splits = {scored_split(run, r.sampler) for r, runs in zip(result.rows, result.runs, strict=True)
-              for run in runs if run.ok}  # fmt: skip
-    return split_words(splits)
+    return split_words({scored_split(run, spec.sampler) for spec, run in finished_runs(result)})
 
 
 def rules_line(spec: TableSpec) -> str:

@@ -208,7 +208,8 @@ def test_metrics_json_names_the_rules_of_its_data() -> None:
                         ("other", None)):  # fmt: skip
         cfg = OmegaConf.create(
             {"ckpt_path": "x.ckpt", "data": {"name": data}, "split": "val", "seed": 0,
-             "sampler": {"name": "mr"}}
+             "sampler": {"name": "mr"}, "run_dir": "runs/evaluate/x"}
         )  # fmt: skip
         out = metrics_json(cfg, [], module, None, completion, result)  # type: ignore[arg-type]
         assert (out["data"], out["rules"]) == (data, rules)
+        assert out["run_dir"] == "runs/evaluate/x"  # where a moved tree's training run is found
