@@ -1,0 +1,4 @@
+- experiment=completion
+- callbacks.checkpoint.filename=best
+- preset=medium
+- data=synth

@@ -1,0 +1,3 @@
+- model=constant_velocity
+- preset=medium
+- data=synth

@@ -1,0 +1,5 @@
+- seed=0
+- head=heatmap
+- +sweep=table2_output
+- preset=medium
+- data=synth
