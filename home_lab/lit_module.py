@@ -34,7 +34,8 @@ from home_lab.samplers import Sampler
 from home_lab.types import MISS_THRESHOLD_M, Batch
 
 OptimizerFactory = Callable[[Iterable[nn.Parameter]], torch.optim.Optimizer]
-SchedulerFactory = Callable[[torch.optim.Optimizer], torch.optim.lr_scheduler.LRScheduler]
+SchedulerFactory = Callable[..., torch.optim.lr_scheduler.LRScheduler]
+SCHEDULER_INTERVALS = ("epoch", "step")
 
 
 class HomeLitModule(L.LightningModule):
@@ -45,7 +46,10 @@ class HomeLitModule(L.LightningModule):
         sampler: heatmap -> endpoints, for heatmap kinds (called with ``k = max(val_ks)``);
             its ``resolution_m`` must be the heatmap's.
         optimizer: partial optimiser, called with the parameters (paper: Adam, lr 1e-3).
-        scheduler: partial epoch-wise LR scheduler (paper: MultiStepLR halving at 3, 6, 9, 13).
+        scheduler: partial LR scheduler, called with the optimiser (paper: MultiStepLR halving
+            at epochs 3, 6, 9, 13); with ``scheduler_interval="step"`` also with
+            ``total_steps``, the run's optimiser steps (e.g. OneCycleLR).
+        scheduler_interval: ``"epoch"`` or ``"step"``: when Lightning steps the scheduler.
         val_ks: the K of the validation metrics.
         channels_last: put the network and its input rasters in channels-last memory format.
         compile_net: ``torch.compile`` the network's forward (in place: its checkpoint keys do not
@@ -59,6 +63,7 @@ class HomeLitModule(L.LightningModule):
         sampler: Sampler | None = None,
         optimizer: OptimizerFactory | None = None,
         scheduler: SchedulerFactory | None = None,
+        scheduler_interval: str = "epoch",
         val_ks: Sequence[int] = (1, 6),
         channels_last: bool = False,
         compile_net: bool = False,
@@ -75,6 +80,12 @@ class HomeLitModule(L.LightningModule):
         self.sampler = sampler
         self.optimizer_factory = optimizer
         self.scheduler_factory = scheduler
+        if scheduler_interval not in SCHEDULER_INTERVALS:
+            raise ValueError(
+                f"HomeLitModule: scheduler_interval must be one of {SCHEDULER_INTERVALS}, "
+                f"got {scheduler_interval!r}"
+            )
+        self.scheduler_interval = scheduler_interval
         self.channels_last = channels_last
         self.compile_net = compile_net
         self.headline_label = headline_label
@@ -196,8 +207,13 @@ class HomeLitModule(L.LightningModule):
         opt = self.optimizer_factory(params)
         if self.scheduler_factory is None:
             return opt
-        sched = self.scheduler_factory(opt)
-        return {"optimizer": opt, "lr_scheduler": {"scheduler": sched, "interval": "epoch"}}
+        if self.scheduler_interval == "step":
+            total = int(self.trainer.estimated_stepping_batches)
+            sched = self.scheduler_factory(opt, total_steps=total)
+        else:
+            sched = self.scheduler_factory(opt)
+        lr_scheduler = {"scheduler": sched, "interval": self.scheduler_interval}
+        return {"optimizer": opt, "lr_scheduler": lr_scheduler}
 
     def on_save_checkpoint(self, checkpoint: dict[str, Any]) -> None:
         checkpoint["home_lab_model"] = describe(self.net)

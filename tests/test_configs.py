@@ -100,6 +100,28 @@ def test_module_for_every_head_and_backbone(
     assert module.kind == head
     opt = module.configure_optimizers()
     assert opt["lr_scheduler"]["scheduler"].milestones == {3: 1, 6: 1, 9: 1, 13: 1}
+    assert opt["lr_scheduler"]["interval"] == "epoch"
+
+
+@pytest.mark.parametrize("schedule", options("schedule"))
+def test_schedule_options(schedule: str, compose_config: Compose) -> None:
+    """Each schedule option is the scheduler of model=home and when Lightning steps it."""
+    cfg = compose_config([f"schedule={schedule}"])
+    module = instantiate(cfg.model)
+    assert module.scheduler_interval == cfg.schedule.interval in ("epoch", "step")
+    opt = torch.optim.Adam(module.net.parameters(), lr=1e-3)
+    extra = {"total_steps": 10} if cfg.schedule.interval == "step" else {}
+    assert isinstance(module.scheduler_factory(opt, **extra), torch.optim.lr_scheduler.LRScheduler)
+
+
+def test_the_medium_preset_anneals_every_step(compose_config: Compose) -> None:
+    cfg = compose_config(["preset=medium"])
+    assert cfg.model.scheduler._target_ == "torch.optim.lr_scheduler.OneCycleLR"
+    assert cfg.model.scheduler_interval == "step"
+    module = instantiate(cfg.model)
+    assert module.scheduler_interval == "step"
+    for preset in ("demo", "paper"):  # the paper's halving schedule
+        assert compose_config([f"preset={preset}"]).model.scheduler_interval == "epoch"
 
 
 @pytest.mark.parametrize("value", [False, True])

@@ -187,6 +187,49 @@ def test_resume_continues_exactly(tmp_path: Path) -> None:
 
 
 @pytest.mark.faults
+class RecordLR(L.Callback):
+    """The learning rate each optimiser step uses (read before the step)."""
+
+    def __init__(self) -> None:
+        self.lrs: list[float] = []
+
+    def on_train_batch_start(self, trainer: L.Trainer, *args: object) -> None:
+        self.lrs.append(trainer.optimizers[0].param_groups[0]["lr"])
+
+
+def test_a_step_scheduler_gets_the_runs_steps_and_follows_one_cycle() -> None:
+    """OneCycleLR stepped per optimiser step over exactly the run's steps (3 epochs x 4)."""
+    peak, div, final_div, warm = 1e-2, 10.0, 100.0, 0.25
+    one_cycle = partial(
+        torch.optim.lr_scheduler.OneCycleLR, max_lr=peak, pct_start=warm, div_factor=div,
+        final_div_factor=final_div, anneal_strategy="cos", cycle_momentum=False,
+    )  # fmt: skip
+    module = HomeLitModule(
+        tiny_home(), optimizer=partial(torch.optim.Adam, lr=1.0), scheduler=one_cycle,
+        scheduler_interval="step", sampler=MRSampler(k=6, resolution_m=RES, radius_m=1.8),
+    )  # fmt: skip
+    record = RecordLR()
+    trainer(3, callbacks=[record]).fit(module, loader(4, 0))
+
+    def cosine(start: float, end: float, frac: np.ndarray) -> np.ndarray:
+        return end + (start - end) / 2 * (1 + np.cos(np.pi * frac))
+
+    top = warm * 12 - 1  # the step at the peak
+    i = np.arange(12.0)
+    start, end = peak / div, peak / div / final_div
+    want = np.where(
+        i <= top, cosine(start, peak, i / top), cosine(peak, end, (i - top) / (11 - top))
+    )
+    np.testing.assert_allclose(record.lrs, want, rtol=1e-9)
+    assert record.lrs[-1] == pytest.approx(end)  # the last step ends the cycle
+
+
+def test_an_epoch_scheduler_steps_at_epoch_ends() -> None:
+    record = RecordLR()
+    trainer(3, callbacks=[record]).fit(lit(tiny_home(), lr=1e-2), loader(2, 0))
+    assert record.lrs == pytest.approx([1e-2] * 4 + [5e-3] * 2)  # milestones [2, 3]
+
+
 def test_mismatched_checkpoint_is_a_clear_error(tmp_path: Path) -> None:
     module = lit(tiny_home())
     tr = trainer(1, tmp_path)
@@ -231,6 +274,8 @@ def test_bad_options_raise() -> None:
         HomeLitModule(tiny_home(), sampler=MRSampler(k=6, resolution_m=0.5))
     with pytest.raises(ValueError, match="val_ks"):
         HomeLitModule(ConstantVelocityForecaster(), val_ks=())
+    with pytest.raises(ValueError, match="scheduler_interval"):
+        HomeLitModule(ConstantVelocityForecaster(), scheduler_interval="batch")
     with pytest.raises(TypeError, match="Forecaster"):
         HomeLitModule(torch.nn.Linear(2, 2))
     with pytest.raises(ValueError, match="k must be >= 1"):
