@@ -5,7 +5,7 @@
 #             constant_velocity); model=home takes its encoder and output head from
 #   backbone  / head (heatmap | scalar_bottleneck | regression)
 #   sampler   heatmap -> K endpoints (mr | fde | nms | kmeans | all)
-#   schedule  the learning-rate scheduler of model=home (step | onecycle)
+#   schedule  the learning-rate scheduler of the trained models (step | onecycle)
 #   trainer / logger / callbacks   Lightning's
 # Scale and stage are separate choices: preset=demo|medium|paper (sizes of the world, the
 # network and the schedule, in `preset.*`), experiment=<stage> (e.g. completion); debug=fast

@@ -16,8 +16,5 @@ optimizer:
   _target_: torch.optim.Adam
   _partial_: true
   lr: 1.0e-3
-scheduler:
-  _target_: torch.optim.lr_scheduler.MultiStepLR
-  _partial_: true
-  milestones: ${preset.lr_milestones}
-  gamma: 0.5
+scheduler: ${schedule.scheduler}
+scheduler_interval: ${schedule.interval}

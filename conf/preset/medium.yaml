@@ -18,5 +18,5 @@ preset:
   batch_size: 32
   num_workers: 2
   max_epochs: 4
-  lr_milestones: [2, 3]            # schedule=step's (and the completion model's) halvings
+  lr_milestones: [2, 3]            # schedule=step's halvings
   checkpoint_every_n_steps: 250    # about 3 minutes on 2 cores (an epoch: 14 min)

@@ -177,7 +177,8 @@ def _first_int(cfg: DictConfig, keys: tuple[str, ...]) -> int | None:
 
 def describe_scale(cfg: DictConfig) -> str | None:
     """What a run's preset sets, in physical units: ``preset=demo: raster 112 px at 1.0 m/px,
-    width 0.25, target sigma 2.0 m, sampling at 0.25 m/px, world 800/200/200, 3 epochs``."""
+    width 0.25, target sigma 2.0 m, sampling at 0.25 m/px, world 800/200/200, 3 epochs,
+    MultiStepLR per epoch (x0.5 at 2)``."""
     try:
         preset = OmegaConf.select(cfg, "preset.name")
         if preset is None:
@@ -204,9 +205,28 @@ def describe_scale(cfg: DictConfig) -> str | None:
         epochs = OmegaConf.select(cfg, "trainer.max_epochs")
         if epochs is not None:
             parts.append(f"{epochs} epochs")
+        schedule = describe_schedule(cfg)
+        if schedule is not None:
+            parts.append(schedule)
     except OmegaConfBaseException:
         return None
     return f"preset={preset}: " + ", ".join(parts)
+
+
+def describe_schedule(cfg: DictConfig) -> str | None:
+    """A run's learning-rate schedule: its scheduler's class, when it steps, and its factor and
+    milestones where it has them (``MultiStepLR per epoch (x0.5 at 3/6/9/13)``); None if the
+    model has none (constant velocity)."""
+    target = OmegaConf.select(cfg, "model.scheduler._target_")
+    if not isinstance(target, str):
+        return None
+    interval = OmegaConf.select(cfg, "model.scheduler_interval", default="epoch")
+    text = f"{target.rsplit('.', 1)[-1]} per {interval}"
+    milestones = OmegaConf.select(cfg, "model.scheduler.milestones")
+    if milestones is not None:
+        gamma = OmegaConf.select(cfg, "model.scheduler.gamma", default=0.1)
+        text += f" (x{gamma} at {'/'.join(str(m) for m in milestones)})"
+    return text
 
 
 def read_log(run: Path) -> pd.DataFrame | None:

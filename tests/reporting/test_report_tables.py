@@ -283,11 +283,15 @@ def test_claims_are_decided_beyond_two_standard_errors(
     ("preset", "expected"),
     [
         ("demo", "preset=demo: raster 112 px at 1.0 m/px, width 0.25, target sigma 2.0 m, "
-                 "sampling at 0.25 m/px, world 800/200/200, 3 epochs"),
+                 "sampling at 0.25 m/px, world 800/200/200, 3 epochs, "
+                 "MultiStepLR per epoch (x0.5 at 2)"),
         ("paper", "preset=paper: raster 224 px at 0.5 m/px, width 1.0, target sigma 2.0 m, "
-                  "sampling at 0.25 m/px, world 200000/39472/2000, 16 epochs"),
+                  "sampling at 0.25 m/px, world 200000/39472/2000, 16 epochs, "
+                  "MultiStepLR per epoch (x0.5 at 3/6/9/13)"),
+        ("medium", "preset=medium: raster 112 px at 1.0 m/px, width 0.25, target sigma 2.0 m, "
+                   "sampling at 0.25 m/px, world 32000/2000/2000, 4 epochs, OneCycleLR per step"),
     ],
-    ids=["demo", "paper"],
+    ids=["demo", "paper", "medium"],
 )  # fmt: skip
 def test_the_report_says_what_a_preset_changes(
     preset: str, expected: str, compose_config: Any
@@ -315,6 +319,26 @@ def test_a_run_with_part_of_a_scale_adds_no_line_of_its_own(compose_config: Any)
     assert [x for x in lines if x.startswith("- ")] == [
         f"- {heatmap.scale}",
         f"- {describe_scale(compose_config(['preset=paper']))}",
+    ]
+    assert not any("different settings" in x for x in lines)
+
+
+def test_runs_of_one_preset_with_different_schedules_are_flagged(compose_config: Any) -> None:
+    """Seeds of the medium preset trained before and after its schedule changed: two lines for
+    preset=medium and a warning naming it."""
+    from types import SimpleNamespace
+
+    from home_lab.reporting.collect import describe_scale
+    from home_lab.reporting.readme import scale_lines
+
+    def run(*overrides: str) -> Any:
+        return SimpleNamespace(kind="train", scale=describe_scale(compose_config(list(overrides))))
+
+    lines = scale_lines([run("preset=medium"), run("preset=medium", "schedule=step")])
+    medium = [x for x in lines if x.startswith("- preset=medium")]
+    assert len(medium) == 2 and any("MultiStepLR per epoch (x0.5 at 2/3)" in x for x in medium)
+    assert [x for x in lines if "different settings" in x] == [
+        next(x for x in lines if x.startswith("**Runs of preset=medium were trained"))
     ]
 
 
