@@ -1,5 +1,0 @@
-- ckpt_path=/work/main/multirun/reproduce/medium-synth/table2_output/0/checkpoints/epoch03-mr60.0815.ckpt
-- split=val
-- sampler=all
-- sampler.kmeans_power=fit
-- completion_ckpt=/work/main/multirun/reproduce/medium-synth/completion/checkpoints/best.ckpt

@@ -1,5 +1,0 @@
-- ckpt_path=/work/main/multirun/reproduce/medium-synth/table2_output/1/checkpoints/epoch03-mr60.2420.ckpt
-- split=val
-- sampler=all
-- sampler.kmeans_power=fit
-- completion_ckpt=/work/main/multirun/reproduce/medium-synth/completion/checkpoints/best.ckpt

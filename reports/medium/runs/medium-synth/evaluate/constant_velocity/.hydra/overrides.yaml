@@ -1,3 +1,0 @@
-- ckpt_path=/work/main/multirun/reproduce/medium-synth/constant_velocity
-- split=test
-- sampler=mr
