@@ -8,9 +8,9 @@
 #   schedule  the learning-rate scheduler of the trained models (step | onecycle)
 #   trainer / logger / callbacks   Lightning's
 # Scale and stage are separate choices: preset=demo|medium|paper (sizes of the world, the
-# network and the schedule, in `preset.*`), experiment=<stage> (e.g. completion); debug=fast
-# shrinks any run for tests. One override level: defaults <- preset <- experiment <- debug <-
-# command line.
+# network and the epochs, in `preset.*`, and the schedule it selects), experiment=<stage>
+# (e.g. completion); debug=fast shrinks any run for tests. One override level: defaults <-
+# preset <- experiment <- debug <- command line.
 #   python -m home_lab.train head=heatmap
 #   python -m home_lab.train preset=paper data=argoverse1 data.root=/data/av1 trainer=gpu
 defaults:

@@ -1,7 +1,8 @@
 # A short-budget schedule (the medium preset's): the rate rises along a half cosine from 1e-4
 # to the paper's peak 1e-3 over the first 5% of the run's optimiser steps, then falls along a
-# half cosine to 1e-6 at the last step. Stepped every optimiser step; the module passes total_steps (the trainer's
-# estimate of the run's steps, so a smaller training set or max_steps shortens it).
+# half cosine to 1e-6 at the last step. Stepped every optimiser step; the module passes
+# total_steps (the trainer's estimate of the run's steps, so a smaller training set or
+# max_steps shortens the cycle with it).
 #   python -m home_lab.train schedule=onecycle
 scheduler:
   _target_: torch.optim.lr_scheduler.OneCycleLR
