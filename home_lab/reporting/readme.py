@@ -249,14 +249,14 @@ def scale_lines(records: Sequence[RunRecord]) -> list[str]:
     scales = sorted(s for s in found if not covered(s))
     if not scales:
         return []
+    lines = ["Scale of the runs (what the preset sets; physical sizes keep their meaning in "
+             "metres across presets):", "", *(f"- {s}" for s in scales), ""]  # fmt: skip
     presets = [parts(s)[0] for s in scales]
-    mixed = sorted({p for p in presets if presets.count(p) > 1})
-    warning = [f"**Runs of {p} were trained with different settings** (the lines above): a "
-               "table cell averages the seeds it has whatever their settings, so rerun the odd "
-               "ones before reading a mean." for p in mixed]  # fmt: skip
-    return ["Scale of the runs (what the preset sets; physical sizes keep their meaning in "
-            "metres across presets):", "", *(f"- {s}" for s in scales), "",
-            *(x for w in warning for x in (w, ""))]  # fmt: skip
+    for preset in sorted({p for p in presets if presets.count(p) > 1}):
+        lines += [f"**Runs of {preset} were trained with different settings** (the lines "
+                  "above): a table cell averages the seeds it has whatever their settings, so "
+                  "rerun the odd ones before reading a mean.", ""]  # fmt: skip
+    return lines
 
 
 def render_readme(
