@@ -18,6 +18,7 @@ distribution epoch by epoch.
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Callable, Iterable, Sequence
 from typing import Any
 
@@ -208,8 +209,14 @@ class HomeLitModule(L.LightningModule):
         if self.scheduler_factory is None:
             return opt
         if self.scheduler_interval == "step":
-            total = int(self.trainer.estimated_stepping_batches)
-            sched = self.scheduler_factory(opt, total_steps=total)
+            total = self.trainer.estimated_stepping_batches
+            if not math.isfinite(total):
+                raise ValueError(
+                    "HomeLitModule: a scheduler stepped per optimiser step (scheduler_interval="
+                    "'step', e.g. schedule=onecycle) needs a bounded run to spread its cycle "
+                    "over: set trainer.max_epochs (not -1) or trainer.max_steps"
+                )
+            sched = self.scheduler_factory(opt, total_steps=int(total))
         else:
             sched = self.scheduler_factory(opt)
         lr_scheduler = {"scheduler": sched, "interval": self.scheduler_interval}

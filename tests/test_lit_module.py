@@ -224,6 +224,17 @@ def test_a_step_scheduler_gets_the_runs_steps_and_follows_one_cycle() -> None:
     assert record.lrs[-1] == pytest.approx(end)  # the last step ends the cycle
 
 
+def test_a_step_scheduler_in_an_unbounded_run_is_a_clear_error() -> None:
+    """max_epochs=-1 and no max_steps: no cycle length, so a ValueError naming the options."""
+    module = HomeLitModule(
+        tiny_home(), optimizer=partial(torch.optim.Adam, lr=1.0),
+        scheduler=partial(torch.optim.lr_scheduler.OneCycleLR, max_lr=1e-2),
+        scheduler_interval="step", sampler=MRSampler(k=6, resolution_m=RES, radius_m=1.8),
+    )  # fmt: skip
+    with pytest.raises(ValueError, match="max_epochs.*max_steps"):
+        trainer(-1).fit(module, loader(2, 0))
+
+
 def test_an_epoch_scheduler_steps_at_epoch_ends() -> None:
     record = RecordLR()
     trainer(3, callbacks=[record]).fit(lit(tiny_home(), lr=1e-2), loader(2, 0))

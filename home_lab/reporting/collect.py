@@ -278,12 +278,12 @@ def progress(run: Path, cfg: DictConfig) -> str:
 
 
 def _status(
-    run: Path, has_metrics: bool, train_cfg: DictConfig | None
+    run: Path, job: dict[str, Any], has_metrics: bool, train_cfg: DictConfig | None
 ) -> tuple[str, str | None, list[str]]:
-    """(status, why it is not ok, the job's overrides); ``train_cfg``: a training run's config
-    (its unfinished record says how far it got)."""
+    """(status, why it is not ok, the job's overrides); ``job``: the run's ``job_status.json``
+    (empty if it has none); ``train_cfg``: a training run's config (its unfinished record says
+    how far it got)."""
     status_file = run / STATUS_FILE
-    job = _read_json(status_file) if status_file.is_file() else {}
     overrides = [str(o) for o in job.get("overrides", [])]
     failed = job.get("status") == "FAILED"
     error = str(job.get("error") or "job failed (no message)")
@@ -312,12 +312,12 @@ def read_run(run: Path) -> RunRecord:
     kind = "evaluation" if task in ("evaluation", "evaluate") else "train"
     trains = kind == "train" and cfg is not None and cfg.get("task_name", "train") == "train"
     train_cfg = cfg if trains else None
-    status, error, overrides = _status(run, bool(metrics), train_cfg)
+    job = _read_json(run / STATUS_FILE) if (run / STATUS_FILE).is_file() else {}
+    status, error, overrides = _status(run, job, bool(metrics), train_cfg)
     rec = RunRecord(path=run, kind=kind, status=status, error=error, overrides=overrides)
     if (run.parent / "multirun.yaml").is_file():
         rec.sweep_dir = run.parent
-    if (run / STATUS_FILE).is_file():
-        rec.started = str(_read_json(run / STATUS_FILE).get("started") or "") or None
+    rec.started = str(job.get("started") or "") or None
     if status == "ok":
         rec.metrics = metrics
     if cfg is not None:
