@@ -252,8 +252,11 @@ def cell_se(
 
     Each evaluation records the scene-sampling SE of its means (``se``) and of its paired
     differences to the MR label on the same scenes (``se_vs_mr``); over several runs (seeds)
-    the cell is their mean, whose variance adds the runs' spread:
-    ``SE^2 = mean(se_i^2) / n + var(values) / n``. None if no run recorded an SE.
+    the cell is their mean. Every seed is scored on the same scenes, so their sampling error
+    is shared (a hard scene is hard for each seed) and does not shrink with the number of
+    seeds; the seeds' spread adds to it: ``SE^2 = mean(se_i^2) + var(values) / n``, an upper
+    bound (``var(values)`` also holds the part of the scenes' error that the seeds do not
+    share). None if no run recorded an SE.
     """
     group = "se" if paired_with is None else f"se_vs_{paired_with}"
     ses: list[float] = []
@@ -274,7 +277,7 @@ def cell_se(
     n = len(ses)
     if n == 0:
         return None
-    var = sum(s * s for s in ses) / n / n
+    var = sum(s * s for s in ses) / n
     if n >= 2:
         mean = sum(values) / n
         var += sum((v - mean) ** 2 for v in values) / (n - 1) / n

@@ -126,7 +126,7 @@ def diagnostics(records: Sequence[RunRecord]) -> list[str]:
             se = float(recorded) if recorded is not None else (p * (1 - p) / n) ** 0.5
             what = f"{n} scenes, so MR_6 = {pct(p)} has"
         else:  # the mean over seeds: the scenes' noise and the spread between training runs
-            se = cell_se(runs, "mr", "MR_6") or (p * (1 - p) / n / len(evs)) ** 0.5
+            se = cell_se(runs, "mr", "MR_6") or (p * (1 - p) / n) ** 0.5  # shared scenes
             what = f"{n} scenes and {len(evs)} seeds, so their mean MR_6 = {pct(p)} has"
         lines.append(
             f"- Sampling noise: {what} a standard error of {100 * se:.1f} points; differences "

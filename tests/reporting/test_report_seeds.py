@@ -86,7 +86,8 @@ def test_the_oracle_table_is_the_mean_of_the_seeds(readme: str) -> None:
 
 def test_the_diagnostics_give_the_mean_its_noise_over_seeds_and_each_seed(readme: str) -> None:
     text = section(readme, "Diagnostics")
-    se_mean = np.sqrt(np.mean(np.square(SE6)) / 3 + np.var(MR6, ddof=1) / 3)
+    # the seeds share the scenes: their sampling error does not average out; the spread adds
+    se_mean = np.sqrt(np.mean(np.square(SE6)) + np.var(MR6, ddof=1) / 3)
     assert (
         f"- Sampling noise: 2000 scenes and 3 seeds, so their mean MR_6 = "
         f"{100 * np.mean(MR6):.1f}% has a standard error of {100 * se_mean:.1f} points;"
