@@ -139,7 +139,7 @@ def scored_evaluations(runs: Sequence[RunRecord], label: str = "mr") -> list[Run
     (per seed; the test split first): what the sections describing a model beyond its table
     cells (oracle, calibration, diagnostics) read, so that they describe the same runs."""
     found = [metrics_evaluation(r, label) for r in runs if r.ok]
-    return [e for e in found if e is not None]
+    return sorted((e for e in found if e is not None), key=lambda e: (e.seed is None, e.seed or 0))
 
 
 def sources(evs: Sequence[RunRecord]) -> str:

@@ -375,14 +375,18 @@ def collect_runs(roots: list[Path]) -> list[RunRecord]:
     by_path = {r.path.resolve(): r for r in records if r.kind == "train"}
     for rec in records:
         if rec.kind == "evaluation" and rec.train_run is not None:
-            train = by_path.get(rec.train_run.resolve())
-            if train is None and rec.moved_train_run is not None:  # a moved or packed tree
-                train = by_path.get(rec.moved_train_run.resolve())
-                rec.train_run = rec.train_run if train is None else train.path
+            # first where the training run lies beside the evaluation now (a moved or packed
+            # tree: a packed copy read beside its original keeps its own evaluations)
+            moved = rec.moved_train_run
+            train = None if moved is None else by_path.get(moved.resolve())
+            if train is None:
+                train = by_path.get(rec.train_run.resolve())
+            rec.train_run = rec.train_run if train is None else train.path
             if train is not None:
                 train.evaluations.append(rec)
                 rec.sweep = rec.sweep or train.sweep
-                rec.seed = rec.seed if rec.seed is not None else train.seed
+                # the model's seed: an evaluation records its own (the evaluator's, 0 unless set)
+                rec.seed = train.seed if train.seed is not None else rec.seed
                 if rec.model == "unknown":
                     rec.model = train.model
                 rec.num_modes = rec.num_modes or train.num_modes

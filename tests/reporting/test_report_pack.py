@@ -73,6 +73,23 @@ def test_a_packed_report_rebuilds_the_same_tables_from_a_copy(tmp_path: Path) ->
         assert tabular(tmp_path / "again" / table) == tabular(tmp_path / "reports" / table)
 
 
+def test_a_packed_copy_read_beside_its_original_keeps_its_own_evaluations(
+    tmp_path: Path,
+) -> None:
+    """A piece's report rerun after it packed reads the work folder and its packed copy: each
+    evaluation belongs to the training run beside it, not to the path it recorded."""
+    work = piece(tmp_path / "multirun" / "medium-seed1", (1,), "2026-12-18 05:00:00 UTC", 0.1, 0)
+    report([work], tmp_path / "reports", pack=True)
+    packed = tmp_path / "reports" / "runs"
+    records = collect_runs([packed, work])
+    heats = [r for r in records if r.kind == "train" and r.model == "heatmap"]
+    assert len(heats) == 2
+    for heat in heats:
+        (ev,) = heat.evaluations
+        assert ev.path.parent.parent == heat.path.parent.parent  # the same tree
+        assert ev.train_run == heat.path
+
+
 def tabular(tex: Path) -> list[str]:
     """A table's LaTeX without its provenance comments (which name the run folders)."""
     lines = [line for line in tex.read_text().splitlines() if not line.startswith("%")]

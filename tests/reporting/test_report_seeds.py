@@ -34,6 +34,7 @@ def heatmap_test_evaluation(run: Path, train: Path, seed: int) -> None:
     write_eval_run(run, train, "heatmap", seed, np.random.default_rng(seed), ("mr", "kmeans"))
     m = json.loads((run / "metrics.json").read_text())
     m["split"], m["num_samples"] = "test", 2000
+    m["seed"] = 0  # the evaluator's own seed (home_lab.evaluate seed=0), not the model's
     m["samplers"]["mr"] = {"minFDE_1": 3.0, "MR_1": MR1[seed], "MR_6": MR6[seed],
                            "minFDE_6": FDE6[seed], "se": {"MR_6": SE6[seed]}}  # fmt: skip
     m["samplers"]["mr"]["p_minFDE_6"] = P_FDE[seed][0]
