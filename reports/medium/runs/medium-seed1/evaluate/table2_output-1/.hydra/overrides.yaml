@@ -1,0 +1,6 @@
+- ckpt_path=/work/main/multirun/reproduce/medium-seed1/table2_output/1/checkpoints/epoch03-mr60.1455.ckpt
+- split=test
+- sampler=all
+- sampler.kmeans_power=fit
+- calibration_from=/work/main/multirun/reproduce/medium-seed1/calibrate/table2_output-1
+- completion_ckpt=/work/main/multirun/reproduce/medium-seed1/completion/checkpoints/best.ckpt
