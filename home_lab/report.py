@@ -29,6 +29,7 @@ from omegaconf.errors import OmegaConfBaseException
 
 from home_lab.config import CONFIG_DIR
 from home_lab.reporting.build import Report, build_report
+from home_lab.reporting.collect import collect_runs
 from home_lab.reporting.pack import pack_runs
 
 #: The configs (absolute: Hydra reads a relative config_path as a package when ``main`` is
@@ -75,8 +76,14 @@ def report(opts: ReportOptions, command: str = "python -m home_lab.report") -> R
         opts: the options.
         command: the command recorded in the README.
     """
+    roots, packed_dir = [Path(p) for p in opts.runs], Path(opts.out) / "runs"
+    if opts.pack:  # a conflict stops the report before it replaces the one in ``out``
+        planned = pack_runs(collect_runs(roots), roots, packed_dir, dry_run=True)
+        if planned.conflicts:
+            print(f"{planned.summary()}\nnothing written to {opts.out}")
+            raise SystemExit(1)
     result = build_report(
-        [Path(p) for p in opts.runs],
+        roots,
         Path(opts.out),
         with_qualitative=opts.qualitative,
         scenes=opts.scenes,
@@ -88,7 +95,7 @@ def report(opts: ReportOptions, command: str = "python -m home_lab.report") -> R
     for fig in result.figures:
         print(f"  {fig.name}: {fig.path or 'missing: ' + str(fig.note)}")
     if opts.pack:
-        packed = pack_runs(result.records, [Path(p) for p in opts.runs], Path(opts.out) / "runs")
+        packed = pack_runs(result.records, roots, packed_dir)
         print(packed.summary())
         if packed.conflicts:
             raise SystemExit(1)

@@ -14,7 +14,8 @@ Each root's runs go to ``<out>/runs/<the root's folder name>/<their path under t
 a root under ``<out>/runs`` is what was packed before and stays as it is. A packed run is
 never replaced: a run already packed with the same files is kept, and one whose packed files
 differ (another piece that used the same work folder name) is left as it was and reported
-(:attr:`Packed.conflicts`). An evaluation finds its training run in the packed tree through
+(:attr:`Packed.conflicts`); ``home_lab.report`` looks for conflicts first (``dry_run``) and
+writes nothing when it finds one. An evaluation finds its training run in the packed tree through
 the ``run_dir`` it recorded (:func:`home_lab.reporting.collect.moved_path`); a sweep's runs
 keep their order through the start times of their ``job_status.json``
 (:func:`home_lab.reporting.cells.newest_sweep`).
@@ -48,13 +49,15 @@ class Packed:
     """What :func:`pack_runs` did, run folders by their packed path."""
 
     dest: Path
+    dry_run: bool = False  # what packing would do; nothing copied
     copied: list[Path] = field(default_factory=list)  # packed now
     kept: list[Path] = field(default_factory=list)  # packed before, the same files
     conflicts: list[Path] = field(default_factory=list)  # packed before from another run
 
     def summary(self) -> str:
+        verb = "would pack" if self.dry_run else "packed"
         text = (
-            f"packed {len(self.copied)} runs into {self.dest} "
+            f"{verb} {len(self.copied)} runs into {self.dest} "
             f"({len(self.kept)} already there, unchanged)"
         )
         if self.conflicts:
@@ -70,25 +73,31 @@ def _under(path: Path, root: Path) -> bool:
     return path == root or root in path.parents
 
 
-def _copy_files(src: Path, dst: Path, names: Sequence[str]) -> str:
+def _copy_files(src: Path, dst: Path, names: Sequence[str], dry_run: bool = False) -> str:
     """Copy ``names`` (those present) from ``src`` to ``dst``: ``copied``, ``kept`` (all
-    there with the same bytes) or ``conflict`` (one there with other bytes: nothing copied)."""
+    there with the same bytes) or ``conflict`` (one there with other bytes: nothing copied).
+    ``dry_run``: say which, copying nothing."""
     present = [n for n in names if (src / n).is_file()]
     there = [n for n in present if (dst / n).is_file()]
     if any((dst / n).read_bytes() != (src / n).read_bytes() for n in there):
         return "conflict"
     if len(there) == len(present):
         return "kept"
+    if dry_run:
+        return "copied"
     for name in present:
         if name not in there:
             write_bytes(dst / name, (src / name).read_bytes())  # atomic: temp name, rename
     return "copied"
 
 
-def pack_runs(records: Sequence[RunRecord], roots: Sequence[Path], dest: Path) -> Packed:
+def pack_runs(
+    records: Sequence[RunRecord], roots: Sequence[Path], dest: Path, dry_run: bool = False
+) -> Packed:
     """Copy the finished runs of ``records`` found under ``roots`` to ``dest`` (see the
-    module's docstring for the layout); unfinished and failed runs are not packed."""
-    packed = Packed(dest)
+    module's docstring for the layout); unfinished and failed runs are not packed.
+    ``dry_run``: what packing would do (its conflicts above all), copying nothing."""
+    packed = Packed(dest, dry_run)
     dest_abs = dest.resolve()
     done: set[Path] = set()
     for root in roots:
@@ -101,11 +110,11 @@ def pack_runs(records: Sequence[RunRecord], roots: Sequence[Path], dest: Path) -
                 continue
             done.add(path)
             target = dest / root_abs.name / path.relative_to(root_abs)
-            how = _copy_files(path, target, RUN_FILES)
+            how = _copy_files(path, target, RUN_FILES, dry_run)
             if how == "conflict":
                 packed.conflicts.append(target)
                 continue
             (packed.copied if how == "copied" else packed.kept).append(target)
             if rec.sweep_dir is not None:
-                _copy_files(rec.sweep_dir, target.parent, SWEEP_FILES)
+                _copy_files(rec.sweep_dir, target.parent, SWEEP_FILES, dry_run)
     return packed

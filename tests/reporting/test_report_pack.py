@@ -49,6 +49,11 @@ def report(runs: list[Path], out: Path, pack: bool) -> None:
     run_entry_point(report_main, "home_lab.report", [*args, f"pack={str(pack).lower()}"])
 
 
+def report_files(out: Path) -> dict[str, bytes]:
+    """The report's files (its README, tables and figures) by name."""
+    return {f.name: f.read_bytes() for f in out.iterdir() if f.is_file()}
+
+
 def test_a_packed_report_rebuilds_the_same_tables_from_a_copy(tmp_path: Path) -> None:
     work = piece(tmp_path / "multirun" / "medium-seed0", (0,), "2026-12-18 05:00:00 UTC", 0.1, 0)
     report([work], tmp_path / "reports", pack=True)
@@ -121,11 +126,14 @@ def test_a_packed_run_is_never_replaced(tmp_path: Path) -> None:
     report([first], tmp_path / "reports", pack=True)
     packed = tmp_path / "reports" / "runs" / "work" / "table2_output" / "0" / "metrics.json"
     before = packed.read_bytes()
+    written = report_files(tmp_path / "reports")
     # another piece in a folder of the same name: its seed-1 job 0 would land on seed 0's
     other = piece(tmp_path / "b" / "work", (1,), "2026-12-19 05:00:00 UTC", 0.30, 1)
     with pytest.raises(SystemExit):
         report([tmp_path / "reports" / "runs", other], tmp_path / "reports", pack=True)
     assert packed.read_bytes() == before
+    # nor is the report beside it: the conflict is found before anything is written
+    assert report_files(tmp_path / "reports") == written
     # packing the same piece again changes nothing and succeeds
     report([tmp_path / "reports" / "runs", first], tmp_path / "reports", pack=True)
     assert packed.read_bytes() == before
