@@ -1,0 +1,5 @@
+- ckpt_path=/work/main/multirun/reproduce/medium-seed2/table2_output/1/checkpoints/epoch03-mr60.1790.ckpt
+- split=val
+- sampler=all
+- sampler.kmeans_power=fit
+- completion_ckpt=/work/main/multirun/reproduce/medium-seed2/completion/checkpoints/best.ckpt

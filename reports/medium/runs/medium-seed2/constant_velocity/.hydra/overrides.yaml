@@ -1,0 +1,4 @@
+- model=constant_velocity
+- preset=medium
+- data=synth
+- resume=true

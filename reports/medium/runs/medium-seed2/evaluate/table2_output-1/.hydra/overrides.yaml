@@ -1,0 +1,6 @@
+- ckpt_path=/work/main/multirun/reproduce/medium-seed2/table2_output/1/checkpoints/epoch03-mr60.1790.ckpt
+- split=test
+- sampler=all
+- sampler.kmeans_power=fit
+- calibration_from=/work/main/multirun/reproduce/medium-seed2/calibrate/table2_output-1
+- completion_ckpt=/work/main/multirun/reproduce/medium-seed2/completion/checkpoints/best.ckpt
