@@ -11,7 +11,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from home_lab.reporting.cells import mean_block, sampler_order, sources
-from home_lab.reporting.collect import RunRecord, short_path
+from home_lab.reporting.collect import RunRecord, recorded_path, short_path
 from home_lab.reporting.tables import heatmap_evaluations
 
 KEYS = ("p_minFDE_6", "brier_minFDE_6")
@@ -44,7 +44,12 @@ def calibration_lines(records: Sequence[RunRecord]) -> list[str]:
             "home_lab.evaluate ckpt_path=RUN split=test sampler=all calibration_from=<val "
             "evaluation run dir>`)."
         ]
-    fitted = ", ".join(f"`{short_path(e.metrics.get('calibration_from') or '?')}`" for e in evs)
+    fitted = ", ".join(
+        f"`{short_path(recorded_path(e, e.metrics['calibration_from']))}`"
+        if e.metrics.get("calibration_from")
+        else "`?`"
+        for e in evs
+    )
     lines = [
         f"{sources(evs)} ({', '.join(sorted({str(e.metrics.get('split', '?')) for e in evs}))} "
         f"split), probabilities calibrated with the powers fitted on {fitted} "

@@ -351,6 +351,18 @@ def moved_path(target: Path, recorded_dir: Path, current_dir: Path) -> Path:
     return current_dir / os.path.relpath(target, recorded_dir)
 
 
+def recorded_path(rec: RunRecord, recorded: str | Path) -> Path:
+    """A path that run ``rec`` recorded (an evaluation's ``calibration_from``, say), where it
+    lies now: beside ``rec`` when the tree holding both was moved (a packed copy, see
+    :func:`moved_path`), else where it was recorded."""
+    run_dir = rec.metrics.get("run_dir")
+    if run_dir:
+        moved = Path(os.path.normpath(moved_path(Path(recorded), Path(str(run_dir)), rec.path)))
+        if moved.exists():
+            return moved
+    return Path(recorded)
+
+
 def _is_run_dir(path: Path) -> bool:
     return any((path / n).is_file() for n in ("metrics.json", STATUS_FILE, ".hydra/config.yaml"))
 

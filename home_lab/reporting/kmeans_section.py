@@ -7,12 +7,11 @@ power every KMeans cell used, and, where it was chosen on val
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Any
 
 from home_lab.io import read_json
 from home_lab.reporting.cells import metrics_evaluation
-from home_lab.reporting.collect import short_path
+from home_lab.reporting.collect import RunRecord, recorded_path, short_path
 from home_lab.reporting.tables import TableResult
 
 
@@ -22,12 +21,12 @@ def _power(metrics: dict[str, Any]) -> float | None:
     return float(value) if isinstance(value, int | float) else None
 
 
-def _fitted_on(metrics: dict[str, Any]) -> str | None:
+def _fitted_on(rec: RunRecord) -> str | None:
     """The val run the power came from, "this split" when fitted here, None if given."""
-    fit = metrics.get("kmeans_power_fit")
+    fit = rec.metrics.get("kmeans_power_fit")
     if not isinstance(fit, dict):
         return None
-    return short_path(fit["from"]) if fit.get("from") else "this split"
+    return short_path(recorded_path(rec, fit["from"])) if fit.get("from") else "this split"
 
 
 def kmeans_power_line(result: TableResult) -> str | None:
@@ -42,7 +41,7 @@ def kmeans_power_line(result: TableResult) -> str | None:
             power = None if rec is None else _power(rec.metrics)
             if rec is None or power is None:
                 continue
-            where = _fitted_on(rec.metrics)
+            where = _fitted_on(rec)
             seen.add(
                 f"heatmap^{power:g}, the power chosen on val (`{where}`)"
                 if where
@@ -57,15 +56,16 @@ def kmeans_power_line(result: TableResult) -> str | None:
     )
 
 
-def kmeans_fit_lines(metrics: dict[str, Any]) -> list[str]:
-    """The candidates' val scores behind the KMeans power of an evaluation's ``metrics``
-    (read from its ``calibration_from`` run when it came from there); [] when none."""
+def kmeans_fit_lines(rec: RunRecord) -> list[str]:
+    """The candidates' val scores behind the KMeans power of evaluation ``rec`` (read from
+    its ``calibration_from`` run when it came from there); [] when none."""
+    metrics = rec.metrics
     fit = metrics.get("kmeans_power_fit")
     if not isinstance(fit, dict):
         return []
-    source = fit.get("from")
+    source = recorded_path(rec, fit["from"]) if fit.get("from") else None
     if source:
-        path = Path(source) / "metrics.json"
+        path = source / "metrics.json"
         val = read_json(path).get("kmeans_power_fit") if path.is_file() else None
         if not isinstance(val, dict) or "candidates" not in val:
             return [f"- KMeans' heatmap power {fit.get('power')}: from `{short_path(source)}` "

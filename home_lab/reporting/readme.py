@@ -170,7 +170,7 @@ def diagnostics(records: Sequence[RunRecord]) -> list[str]:
             f"{pct(share.get('background_mass'))} farther than 5 m from both (background: what "
             "pulls KMeans centroids off the modes)."
         )
-    return lines + [line for e in evs for line in kmeans_fit_lines(e.metrics)]
+    return lines + [line for e in evs for line in kmeans_fit_lines(e)]
 
 
 def _portable(override: str) -> str:
