@@ -60,9 +60,6 @@ class RunRecord:
         overrides: the command-line overrides that made it.
         metrics: the parsed metrics.json ({} unless ok).
         train_run: for an evaluation, the training run directory it evaluated.
-        moved_train_run: for an evaluation whose tree was moved since it ran (a packed
-            report, :mod:`home_lab.reporting.pack`), where its training run lies now if it kept
-            its place beside the evaluation (:func:`moved_path`).
         evaluations: for a training run, the evaluations of its checkpoints.
         sweep_dir: the Hydra sweep folder (holding ``multirun.yaml``) of a multirun job.
         started: when its sweep job started (``job_status.json``: ``YYYY-MM-DD HH:MM:SS UTC``).
@@ -89,7 +86,6 @@ class RunRecord:
     sweep_dir: Path | None = None
     scale: str | None = None
     train_samples: int | None = None
-    moved_train_run: Path | None = None
     started: str | None = None
 
     @property
@@ -335,8 +331,6 @@ def read_run(run: Path) -> RunRecord:
             rec.train_run = Path(str(metrics["train_run"]))
         elif metrics.get("checkpoint"):
             rec.train_run = Path(str(metrics["checkpoint"])).parent.parent
-        if rec.train_run is not None and metrics.get("run_dir"):
-            rec.moved_train_run = moved_path(rec.train_run, Path(str(metrics["run_dir"])), run)
     if isinstance(metrics.get("seed"), int):
         rec.seed = int(metrics["seed"])
     rec.overrides = [str(o) for o in metrics.get("overrides", [])] or rec.overrides
@@ -345,22 +339,21 @@ def read_run(run: Path) -> RunRecord:
     return rec
 
 
-def moved_path(target: Path, recorded_dir: Path, current_dir: Path) -> Path:
-    """Where ``target`` lies now if it kept its place relative to a run folder recorded as
-    ``recorded_dir`` and found at ``current_dir`` (the tree holding both was moved)."""
-    return current_dir / os.path.relpath(target, recorded_dir)
+def moved_path(rec: RunRecord, recorded: str | Path) -> Path | None:
+    """Where a path that run ``rec`` recorded lies now if it kept its place beside ``rec``
+    (the tree holding both was moved: a packed report, :mod:`home_lab.reporting.pack`), by
+    the run folder ``rec`` recorded as its own; None when it recorded none."""
+    run_dir = rec.metrics.get("run_dir")
+    if not run_dir:
+        return None
+    return Path(os.path.normpath(rec.path / os.path.relpath(recorded, str(run_dir))))
 
 
 def recorded_path(rec: RunRecord, recorded: str | Path) -> Path:
     """A path that run ``rec`` recorded (an evaluation's ``calibration_from``, say), where it
-    lies now: beside ``rec`` when the tree holding both was moved (a packed copy, see
-    :func:`moved_path`), else where it was recorded."""
-    run_dir = rec.metrics.get("run_dir")
-    if run_dir:
-        moved = Path(os.path.normpath(moved_path(Path(recorded), Path(str(run_dir)), rec.path)))
-        if moved.exists():
-            return moved
-    return Path(recorded)
+    lies now: beside ``rec`` when it is there (:func:`moved_path`), else where recorded."""
+    moved = moved_path(rec, recorded)
+    return moved if moved is not None and moved.exists() else Path(recorded)
 
 
 def _is_run_dir(path: Path) -> bool:
@@ -389,7 +382,7 @@ def collect_runs(roots: list[Path]) -> list[RunRecord]:
         if rec.kind == "evaluation" and rec.train_run is not None:
             # first where the training run lies beside the evaluation now (a moved or packed
             # tree: a packed copy read beside its original keeps its own evaluations)
-            moved = rec.moved_train_run
+            moved = moved_path(rec, rec.train_run)
             train = None if moved is None else by_path.get(moved.resolve())
             if train is None:
                 train = by_path.get(rec.train_run.resolve())
