@@ -31,4 +31,5 @@ augmentation:
 preprocess_workers: 2
 shard_size: 1000
 max_train_samples: null     # N: train on the first N samples of the training cache (data_scaling sweep)
+fill_epoch: false           # true: an epoch over those N draws as many as the whole split (same steps)
 on_error: skip              # skip: count bad sequences in the summary; raise: stop at the first

@@ -46,4 +46,5 @@ augmentation:
 preprocess_workers: 2
 shard_size: 1000
 max_train_samples: null     # N: train on the first N samples of the training cache (data_scaling sweep)
+fill_epoch: false           # true: an epoch over those N draws as many as the whole split (same steps)
 on_error: raise             # the generated world has no bad scenarios: any error is a bug

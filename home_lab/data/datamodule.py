@@ -55,6 +55,10 @@ class HomeDataModule(L.LightningDataModule):
         max_train_samples: train on the first N samples of the training cache only (the
             data-scaling sweep); the epoch sampler permutes those N every epoch, so the subset
             does not depend on the seed, the epoch or the workers. None: every sample.
+        fill_epoch: with ``max_train_samples``, an epoch still draws as many samples as the
+            whole training split, passing over the N again and again (each pass a fresh order
+            and augmentation), so a run on a subset trains the same steps under the same
+            schedule as a run on the whole split; False: an epoch is one pass over the N.
         raster_history_s: seconds of history the raster draws (the configs derive the
             raster's drawn steps from it and its stride; ``${drawn_steps:...}``); checked
             against the rasterizer and ``num_history`` here.
@@ -84,6 +88,7 @@ class HomeDataModule(L.LightningDataModule):
         num_history: int = 20,
         seed: int | None = None,
         max_train_samples: int | None = None,
+        fill_epoch: bool = False,
         raster_history_s: float | None = None,
         output_range_m: float | None = None,
     ) -> None:
@@ -122,6 +127,7 @@ class HomeDataModule(L.LightningDataModule):
         if max_train_samples is not None and max_train_samples < 1:
             raise ValueError(f"max_train_samples: expected >= 1 or None, got {max_train_samples}")
         self.max_train_samples = max_train_samples
+        self.fill_epoch = fill_epoch
         self._resume_at: tuple[int, int, int] | None = None
 
     def split_dir(self, split: str) -> Path:
@@ -179,7 +185,8 @@ class HomeDataModule(L.LightningDataModule):
 
     def loader(self, split: str, train: bool = False, pin_memory: bool | None = None) -> DataLoader:
         """Train: a fresh order and augmentation each epoch (:class:`EpochSampler`, whose
-        ``set_epoch`` Lightning calls) over the first :meth:`num_train_samples` indices;
+        ``set_epoch`` Lightning calls) over the first :meth:`num_train_samples` indices (with
+        ``fill_epoch``, as many draws of them as the split holds);
         val / test: in order, never augmented. ``pin_memory``: page-locked batches for fast
         copies to a GPU; None: where the trainer this module is attached to trains on CUDA."""
         if pin_memory is None:
@@ -190,7 +197,9 @@ class HomeDataModule(L.LightningDataModule):
         return DataLoader(
             ds,
             batch_size=self.batch_size,
-            sampler=EpochSampler(n, self.resolved_seed()) if train else None,
+            sampler=EpochSampler(n, self.resolved_seed(), length=len(ds) if self.fill_epoch else n)
+            if train
+            else None,
             drop_last=train,
             num_workers=self.num_workers,
             collate_fn=collate,

@@ -43,8 +43,8 @@ class CachedSampleDataset(Dataset[dict[str, Any]]):
         max_agents: A, rows of the history tensor (target first).
         num_future: T_f of the future tensor (the sample's future is cut or zero-padded).
         augmentation: train-time augmentation, None for evaluation (never augmented).
-        seed: with ``augmentation``, the draws of item ``(epoch, index)`` come from
-            ``(seed, epoch, index)`` (see :mod:`home_lab.data.sampler`).
+        seed: with ``augmentation``, the draws of item ``(tag, index)`` come from
+            ``(seed, tag, index)`` (see :mod:`home_lab.data.sampler`).
     """
 
     def __init__(
@@ -87,15 +87,16 @@ class CachedSampleDataset(Dataset[dict[str, Any]]):
         """Model inputs of one sample (see :meth:`item`), augmented if the dataset augments.
 
         Args:
-            key: ``(epoch, index)`` as :class:`~home_lab.data.sampler.EpochSampler` yields,
-                or an index alone (epoch 0). The augmentation's draws (rotation, then the
-                rasterizer's channel dropout) come from ``(seed, epoch, index)`` only.
+            key: ``(tag, index)`` as :class:`~home_lab.data.sampler.EpochSampler` yields
+                (the tag: the epoch, or the pass over a repeated subset), or an index alone
+                (tag 0). The augmentation's draws (rotation, then the rasterizer's channel
+                dropout) come from ``(seed, tag, index)`` only.
         """
-        epoch, index = key if isinstance(key, tuple) else (0, key)
+        tag, index = key if isinstance(key, tuple) else (0, key)
         sample = self.sample(index)
         rng = None
         if self.augmentation is not None:
-            rng = np.random.default_rng([self.seed, int(epoch), int(index)])
+            rng = np.random.default_rng([self.seed, int(tag), int(index)])
             aug = self.augmentation
             if rng.random() < aug.rotation_p:
                 sample = sample.rotated(

@@ -64,7 +64,7 @@ class RunRecord:
         sweep_dir: the Hydra sweep folder (holding ``multirun.yaml``) of a multirun job.
         started: when its sweep job started (``job_status.json``: ``YYYY-MM-DD HH:MM:SS UTC``).
         scale: what the run's preset sets, in physical units (see :func:`describe_scale`).
-        train_samples: training samples an epoch draws (``data.max_train_samples``, else the
+        train_samples: distinct training samples (``data.max_train_samples``, else the
             synthetic world's ``data.source.n_train``; None when neither is known).
     """
 

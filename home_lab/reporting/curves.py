@@ -305,7 +305,22 @@ def scaling_curves(records: Sequence[RunRecord]) -> tuple[list[Curve], list[str]
             used.append(run)
         if rows:
             curves.append(_curve(model, pd.DataFrame(rows).astype(float), used, CURVE_METRICS))
+            notes.append(steps_note(model, used))
     return curves, notes
+
+
+def steps_note(model: str, runs: Sequence[RunRecord]) -> str:
+    """How many optimizer steps the runs of a data-scaling curve trained (``global_step`` of
+    their metrics.json): the same for every point, or a warning that the curve mixes more
+    data with more steps (a sweep run without ``data.fill_epoch``)."""
+    steps = sorted({int(r.metrics["global_step"]) for r in runs if "global_step" in r.metrics})
+    if not steps:
+        return f"{model}: steps trained unknown (no global_step in metrics.json)"
+    if len(steps) == 1:
+        return f"{model}: every point trained {steps[0]} steps"
+    return (f"{model}: the points trained {', '.join(map(str, steps))} steps, not the same: "
+            "the curve mixes more data with more steps (data.fill_epoch=true gives each the "
+            "whole set's)")  # fmt: skip
 
 
 def data_scaling_figure(records: Sequence[RunRecord], out: Path) -> Figure:

@@ -265,6 +265,32 @@ def test_epoch_sampler_orders_and_tags_each_epoch() -> None:
     assert [i for _, i in EpochSampler(5, shuffle=False)] == [0, 1, 2, 3, 4]
 
 
+def test_epoch_sampler_fills_an_epoch_with_fresh_passes() -> None:
+    """``length`` > N: whole passes, each its own permutation and tag, cut to ``length``; the
+    tags of two epochs never meet (an augmentation is never drawn twice)."""
+    n, length, seen = 10, 25, set()
+    s = EpochSampler(n, seed=1, length=length)
+    assert len(s) == length
+    for epoch in range(3):
+        s.set_epoch(epoch)
+        items = list(s)
+        assert len(items) == length
+        tags = sorted({t for t, _ in items})
+        assert tags == [3 * epoch, 3 * epoch + 1, 3 * epoch + 2]  # ceil(25 / 10) passes
+        passes = [[i for t, i in items if t == tag] for tag in tags]
+        assert sorted(passes[0]) == sorted(passes[1]) == list(range(n))  # whole passes
+        assert len(passes[2]) == length - 2 * n and passes[0] != passes[1]
+        assert not seen & set(items)
+        seen |= set(items)
+    s.resume(1, 12)  # a run stopped 12 draws into epoch 1 goes on at its 13th
+    s.set_epoch(1)
+    full = EpochSampler(n, seed=1, length=length)
+    full.set_epoch(1)
+    assert list(s) == list(full)[12:]
+    with pytest.raises(ValueError, match="length: expected >= num_samples"):
+        EpochSampler(n, length=n - 1)
+
+
 def test_epoch_sampler_under_lightnings_distributed_wrapper() -> None:
     """Under DDP Lightning wraps the train sampler (DistributedSamplerWrapper): the ranks share
     the epoch's indices without overlap, and set_epoch reaches the tags."""

@@ -103,3 +103,21 @@ def test_a_non_positive_count_is_an_error(data_cfg: DictConfig) -> None:
     with pytest.raises(InstantiationException, match="max_train_samples: expected >= 1") as info:
         _datamodule(data_cfg, 0)
     assert isinstance(info.value.__cause__, ValueError)
+
+
+def test_fill_epoch_trains_the_subset_for_the_whole_splits_steps(data_cfg: DictConfig) -> None:
+    """``data.fill_epoch``: an epoch over the first N draws as many samples as the split holds
+    (24 here: each of the 8 three times), so the run has the whole split's steps."""
+    n, split = 8, 24
+    full = _datamodule(data_cfg, None).dataset("train")
+    first_n = {full.sample(i).seq_id for i in range(n)}
+    dm = instantiate(data_cfg.data, max_train_samples=n, fill_epoch=True, num_workers=0,
+                     batch_size=2)  # fmt: skip
+    assert len(dm.train_dataloader()) == split // 2  # the whole split's batches
+    alone = _fit(dm)
+    workers = _fit(instantiate(data_cfg.data, max_train_samples=n, fill_epoch=True,
+                               num_workers=2, batch_size=2))  # fmt: skip
+    for epoch, ids in alone.items():
+        assert len(ids) == split and set(ids) == first_n, epoch
+        assert all(ids.count(i) == split // n for i in first_n)  # three whole passes
+        assert workers[epoch] == ids

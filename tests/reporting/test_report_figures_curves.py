@@ -163,6 +163,9 @@ def _scaling_runs(root: Path, rng: np.random.Generator) -> dict[tuple[str, int],
             val = _val(rng)
             run = write_train_run(root / f"{head}{i}", head, "data_scaling", seed, val)
             _set_config(run, max_train_samples=n, source={"n_train": 32000})
+            if head == "regression" and n == 2000:  # trained fewer steps (no fill_epoch)
+                metrics = json.loads((run / "metrics.json").read_text())
+                (run / "metrics.json").write_text(json.dumps({**metrics, "global_step": 250}))
             mr6.setdefault((head, n), []).append(val["MR_6"])
         for seed in (0, 1):
             val = _val(rng)
@@ -179,7 +182,13 @@ def test_data_scaling_points_are_the_runs_values(tmp_path: Path) -> None:
     mr6 = _scaling_runs(tmp_path / "runs", rng)
     records = collect_runs([tmp_path / "runs"])
     curves, notes = figs.scaling_curves(records)
-    assert notes == [f"{h} n=32000: the table2_output runs" for h in ("heatmap", "regression")]
+    assert notes == [
+        "heatmap n=32000: the table2_output runs",
+        "heatmap: every point trained 2 steps",
+        "regression n=32000: the table2_output runs",
+        "regression: the points trained 2, 250 steps, not the same: the curve mixes more data "
+        "with more steps (data.fill_epoch=true gives each the whole set's)",
+    ]
     by = _by_label(curves)
     for head in ("heatmap", "regression"):
         np.testing.assert_array_equal(by[head].x, [2000, 8000, 32000])
