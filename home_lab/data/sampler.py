@@ -60,8 +60,10 @@ class EpochSampler(Sampler[tuple[int, int]]):
             raise ValueError(f"num_samples: expected >= 0, got {num_samples}")
         if seed < 0:
             raise ValueError(f"seed: expected >= 0, got {seed}")
-        if length is not None and (length < num_samples or (length > 0 and num_samples == 0)):
+        if length is not None and length < num_samples:
             raise ValueError(f"length: expected >= num_samples ({num_samples}), got {length}")
+        if length and not num_samples:
+            raise ValueError(f"length: {length} draws from no samples (num_samples = 0)")
         self.num_samples = num_samples
         self.length = num_samples if length is None else length
         self.seed = seed

@@ -289,6 +289,8 @@ def test_epoch_sampler_fills_an_epoch_with_fresh_passes() -> None:
     assert list(s) == list(full)[12:]
     with pytest.raises(ValueError, match="length: expected >= num_samples"):
         EpochSampler(n, length=n - 1)
+    with pytest.raises(ValueError, match="draws from no samples"):
+        EpochSampler(0, length=4)
 
 
 def test_epoch_sampler_under_lightnings_distributed_wrapper() -> None:
