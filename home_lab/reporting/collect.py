@@ -66,6 +66,8 @@ class RunRecord:
         scale: what the run's preset sets, in physical units (see :func:`describe_scale`).
         train_samples: distinct training samples (``data.max_train_samples``, else the
             synthetic world's ``data.source.n_train``; None when neither is known).
+        val_samples: val sequences its val metrics cover (the synthetic world's
+            ``data.source.n_val``; None when unknown).
     """
 
     path: Path
@@ -86,6 +88,7 @@ class RunRecord:
     sweep_dir: Path | None = None
     scale: str | None = None
     train_samples: int | None = None
+    val_samples: int | None = None
     started: str | None = None
 
     @property
@@ -159,6 +162,7 @@ def describe_config(cfg: DictConfig) -> dict[str, Any]:
         "sweep": cfg.get("sweep_name"),
         "scale": describe_scale(cfg),
         "train_samples": _first_int(cfg, ("data.max_train_samples", "data.source.n_train")),
+        "val_samples": _first_int(cfg, ("data.source.n_val",)),
     }
 
 

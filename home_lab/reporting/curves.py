@@ -276,12 +276,22 @@ def learning_figure(records: Sequence[RunRecord], out: Path) -> Figure:
     )
 
 
-def scaling_curves(records: Sequence[RunRecord]) -> tuple[list[Curve], list[str]]:
+@dataclass
+class ScalingPoints:
+    """The runs one data-scaling curve draws: ``rows`` (``x`` = distinct training samples and
+    the val metrics of each run's metrics.json), and the runs behind them, in the same order."""
+
+    model: str
+    rows: pd.DataFrame
+    runs: list[RunRecord]
+
+
+def scaling_points(records: Sequence[RunRecord]) -> tuple[list[ScalingPoints], list[str]]:
     """Final val MR_1 / MR_6 / minFDE_6 (``metrics.json``) against the training-sample count,
-    one curve per model: the ``data_scaling`` sweep's runs, and the ``table2_output`` runs of
+    one set per model: the ``data_scaling`` sweep's runs, and the ``table2_output`` runs of
     the same scale as its whole-training-set point (the same model: trained once, drawn in
     both), or every run when there is no sweep run."""
-    curves, notes = [], []
+    points, notes = [], []
     for model in CURVE_MODELS:
         runs = [r for r in curve_runs(records, model) if r.ok]
         sweep = [r for r in runs if r.sweep == SCALING_SWEEP]
@@ -304,23 +314,92 @@ def scaling_curves(records: Sequence[RunRecord]) -> tuple[list[Curve], list[str]
             rows.append({"x": n, **{m: val.get(f"val/{m}", np.nan) for m in CURVE_METRICS}})
             used.append(run)
         if rows:
-            curves.append(_curve(model, pd.DataFrame(rows).astype(float), used, CURVE_METRICS))
-            notes.append(steps_note(model, used))
-    return curves, notes
+            points.append(ScalingPoints(model, pd.DataFrame(rows).astype(float), used))
+            warning = steps_note(model, used)
+            if warning:
+                notes.append(warning)
+    return points, notes
 
 
-def steps_note(model: str, runs: Sequence[RunRecord]) -> str:
-    """How many optimizer steps the runs of a data-scaling curve trained (``global_step`` of
-    their metrics.json): the same for every point, or a warning that the curve mixes more
-    data with more steps (a sweep run without ``data.fill_epoch``)."""
-    steps = sorted({int(r.metrics["global_step"]) for r in runs if "global_step" in r.metrics})
-    if not steps:
-        return f"{model}: steps trained unknown (no global_step in metrics.json)"
-    if len(steps) == 1:
-        return f"{model}: every point trained {steps[0]} steps"
+def scaling_curves(records: Sequence[RunRecord]) -> tuple[list[Curve], list[str]]:
+    """:func:`scaling_points` as curves (seeds: mean and range), and the notes."""
+    points, notes = scaling_points(records)
+    return [_curve(p.model, p.rows, p.runs, CURVE_METRICS) for p in points], notes
+
+
+def trained_steps(runs: Sequence[RunRecord]) -> list[int]:
+    """The distinct optimizer steps the runs trained (``global_step`` of their metrics.json)."""
+    return sorted({int(r.metrics["global_step"]) for r in runs if "global_step" in r.metrics})
+
+
+def steps_note(model: str, runs: Sequence[RunRecord]) -> str | None:
+    """None when every run of a data-scaling curve trained the same steps; else a warning
+    that the curve mixes more data with more steps (a sweep run without ``data.fill_epoch``)."""
+    steps = trained_steps(runs)
+    if len(steps) < 2:
+        return None
     return (f"{model}: the points trained {', '.join(map(str, steps))} steps, not the same: "
             "the curve mixes more data with more steps (data.fill_epoch=true gives each the "
             "whole set's)")  # fmt: skip
+
+
+def scaling_lines(records: Sequence[RunRecord]) -> list[str]:
+    """The data-scaling points in numbers, and whether the largest step in data still moves
+    MR_1 and MR_6 beyond two standard errors (binomial over the val scenes, plus the seeds'
+    spread where a point has several; unpaired, so conservative). Nothing without a
+    ``data_scaling`` sweep run."""
+    if not any(r.sweep == SCALING_SWEEP for r in records if r.kind == "train"):
+        return []
+    points, _ = scaling_points(records)
+    lines = []
+    for p in points:
+        stats = p.rows.groupby("x")
+        if stats.ngroups < 2:
+            continue
+        mean = stats.mean()
+        xs = [int(x) for x in mean.index]
+        values = "; ".join(f"{m} " + " / ".join(_fmt(m, v) for v in mean[m]) for m in CURVE_METRICS)
+        steps = trained_steps(p.runs)
+        trained = f"each point {steps[0]} steps" if len(steps) == 1 else (
+            f"steps differ: {', '.join(map(str, steps))}")  # fmt: skip
+        line = (f"- Data scaling, {p.model} (val, final checkpoint; {trained}): at "
+                f"{' / '.join(f'{x:,}' for x in xs)} training sequences {values}.")  # fmt: skip
+        a, b = xs[-2], xs[-1]
+        moves = []
+        for m in ("MR_1", "MR_6"):
+            se = [_point_se(p, x, m) for x in (a, b)]
+            if se[0] is None or se[1] is None:
+                continue
+            drop = float(mean[m].to_numpy(float)[-2] - mean[m].to_numpy(float)[-1])
+            two_se = 2 * (se[0] ** 2 + se[1] ** 2) ** 0.5
+            verdict = "beyond noise" if abs(drop) > two_se else "within noise"
+            moves.append(f"{m} {100 * -drop:+.1f} points (2 SE {100 * two_se:.1f}, {verdict})")
+        if moves:
+            line += f" From {a:,} to {b:,}: {', '.join(moves)}."
+        lines.append(line)
+    return lines
+
+
+def _fmt(metric: str, value: float) -> str:
+    if np.isnan(value):
+        return "-"
+    return f"{value:.2f} m" if metric.startswith("minFDE") else f"{100 * value:.1f}%"
+
+
+def _point_se(p: ScalingPoints, x: int, metric: str) -> float | None:
+    """SE of a point's mean rate: binomial over the val scenes the runs were scored on
+    (``val_samples``; the seeds share them), plus the seeds' variance over their count."""
+    at = p.rows["x"] == x
+    vals = p.rows.loc[at, metric].dropna().to_numpy(float)
+    scenes = {r.val_samples for r, here in zip(p.runs, at, strict=True) if here}
+    n = scenes.pop() if len(scenes) == 1 else None
+    if len(vals) == 0 or n is None:
+        return None
+    rate = float(vals.mean())
+    var = rate * (1 - rate) / n
+    if len(vals) > 1:
+        var += float(vals.var(ddof=1)) / len(vals)
+    return var**0.5
 
 
 def data_scaling_figure(records: Sequence[RunRecord], out: Path) -> Figure:

@@ -184,7 +184,6 @@ def test_data_scaling_points_are_the_runs_values(tmp_path: Path) -> None:
     curves, notes = figs.scaling_curves(records)
     assert notes == [
         "heatmap n=32000: the table2_output runs",
-        "heatmap: every point trained 2 steps",
         "regression n=32000: the table2_output runs",
         "regression: the points trained 2, 250 steps, not the same: the curve mixes more data "
         "with more steps (data.fill_epoch=true gives each the whole set's)",
@@ -199,6 +198,43 @@ def test_data_scaling_points_are_the_runs_values(tmp_path: Path) -> None:
     fig = figs.data_scaling_figure(records, tmp_path / "out")
     assert fig.path == tmp_path / "out" / "fig_data_scaling.png" and fig.path.is_file()
     assert "no oracle" in (fig.note or "")  # no evaluation: a note, not a crash
+
+
+def test_scaling_lines_decide_the_last_step_in_data_beyond_noise(tmp_path: Path) -> None:
+    """The diagnostics' data-scaling line: the points' means, and the last step in data
+    (8,000 -> 32,000) decided against two binomial SEs over the 2,000 val scenes plus the
+    32k seeds' spread, computed here with numpy."""
+    rates = {
+        (2000, 0): (0.70, 0.200),
+        (8000, 0): (0.60, 0.0560),
+        (32000, 0): (0.54, 0.055),
+        (32000, 1): (0.55, 0.050),
+        (32000, 2): (0.53, 0.060),
+    }
+    for i, ((n, seed), (mr1, mr6)) in enumerate(rates.items()):
+        sweep = "data_scaling" if n < 32000 else "table2_output"
+        val = {"MR_1": mr1, "MR_6": mr6, "minFDE_6": 1.0 + mr6}
+        run = write_train_run(tmp_path / "runs" / f"h{i}", "heatmap", sweep, seed, val)
+        _set_config(run, max_train_samples=n if n < 32000 else None,
+                    source={"n_train": 32000, "n_val": 2000})  # fmt: skip
+        metrics = json.loads((run / "metrics.json").read_text())
+        (run / "metrics.json").write_text(json.dumps({**metrics, "global_step": 4000}))
+    records = collect_runs([tmp_path / "runs"])
+    (line,) = figs.scaling_lines(records)  # no regression run: no regression line
+    assert line.startswith("- Data scaling, heatmap (val, final checkpoint; each point 4000 "
+                           "steps): at 2,000 / 8,000 / 32,000 training sequences MR_1 70.0% / "
+                           "60.0% / 54.0%; MR_6 20.0% / 5.6% / 5.5%; minFDE_6 1.20 m")  # fmt: skip
+
+    def two_se(p8: float, seeds: list[float]) -> float:
+        p32 = float(np.mean(seeds))
+        var32 = p32 * (1 - p32) / 2000 + np.var(seeds, ddof=1) / len(seeds)
+        return 2 * float(np.sqrt(p8 * (1 - p8) / 2000 + var32))
+
+    mr1 = two_se(0.60, [0.54, 0.55, 0.53])
+    mr6 = two_se(0.056, [0.055, 0.050, 0.060])
+    assert f"MR_1 -6.0 points (2 SE {100 * mr1:.1f}, beyond noise)" in line
+    assert f"MR_6 -0.1 points (2 SE {100 * mr6:.1f}, within noise)" in line
+    assert figs.scaling_lines([r for r in records if r.sweep != "data_scaling"]) == []
 
 
 def test_sample_count_falls_back_to_the_world_size(tmp_path: Path) -> None:
