@@ -23,8 +23,10 @@ the others go on, the report then marks its cells missing and says why):
    Table III "Ours (MR)" row is Table II's image-heatmap row): the ``heatmap`` job of
    ``table2_output``; ``only=[sampling]`` trains it separately;
 3. ``python -m home_lab.evaluate ckpt_path=<ckpt> split=<split> sampler=all completion_ckpt=...``
-   on every trained job (one network pass, every sampler, the oracle on the synthetic world),
-   with the protocol of :data:`PROTOCOL`: on the synthetic world the checkpoint chosen on val
+   on every trained job (one network pass, every sampler, the oracle on the synthetic world)
+   but those of :data:`TRAINING_ONLY` (the data-scaling runs: their figure reads the runs'
+   own val metrics; a reproduction of only those trains no completion model), with the
+   protocol of :data:`PROTOCOL`: on the synthetic world the checkpoint chosen on val
    scored on test, after an evaluation on val that fits the probability calibration and
    chooses KMeans' heatmap power (``sampler.kmeans_power=fit``), both applied on test
    (``calibration_from``); on Argoverse the paper's last checkpoint scored on val, KMeans at
@@ -71,6 +73,9 @@ from omegaconf import DictConfig, OmegaConf
 
 REPO = Path(__file__).resolve().parents[1]
 SWEEPS = ("table2_output", "modalities", "sampling", "data_scaling", "av2")
+#: Sweeps whose figure reads only the training runs' own val metrics (``metrics.json``): their
+#: jobs are not evaluated (the data-scaling figure: 15 minutes a heatmap job saved).
+TRAINING_ONLY = ("data_scaling",)
 #: The built-in synthetic worlds (generated on first use: no data.root needed).
 SYNTHETIC = ("synth", "synth_av2")
 SCALES = ("demo", "medium", "paper")  # the `preset` group
@@ -230,6 +235,7 @@ def main(a: DictConfig) -> None:
     logs = work / "logs"
     ok = True
     baselines: dict[str, list[str]] = {}  # data set -> its completion_ckpt override
+    scored_data = {sweep_data(s, a.dataset) for s in sweeps if s not in TRAINING_ONLY}
 
     def trained_baselines(data: str, base: list[str]) -> list[str]:
         """Train the completion model and the constant-velocity baseline of ``data`` once."""
@@ -238,7 +244,7 @@ def main(a: DictConfig) -> None:
             return baselines[data]
         tag = "" if data == a.dataset else f"-{data}"
         completion: list[str] = []
-        if a.completion:
+        if a.completion and data in scored_data:  # (the evaluations' completion model)
             run_dir = work / f"completion{tag}"
             args = ["home_lab.train", "experiment=completion", f"hydra.run.dir={run_dir}",
                     "callbacks.checkpoint.filename=best", *base]  # fmt: skip
@@ -270,12 +276,13 @@ def main(a: DictConfig) -> None:
         completion = trained_baselines(data, base)
         sweep_dir = work / sweep
         protocol = (sweep, PROTOCOL[data], work, completion)
-        if a.resume and not a.dry_run:  # jobs an earlier piece finished: scored before the
-            ok &= evaluate_jobs(trained_jobs(sweep_dir), *protocol, a)  # rest trains (hours)
+        scored = sweep not in TRAINING_ONLY
+        if scored and a.resume and not a.dry_run:  # jobs an earlier piece finished: scored
+            ok &= evaluate_jobs(trained_jobs(sweep_dir), *protocol, a)  # before the rest trains
         ok &= step(sweep, ["home_lab.train", "-m", f"+sweep={sweep}", f"seed={seeds}",
                            f"hydra.sweep.dir={sweep_dir}", *LAUNCHERS[a.launcher], *base,
                            *map(str, a.sweep_overrides)], logs, a.dry_run, a.resume)  # fmt: skip
-        jobs = [] if a.dry_run else trained_jobs(sweep_dir)
+        jobs = trained_jobs(sweep_dir) if scored and not a.dry_run else []
         ok &= evaluate_jobs(jobs, *protocol, a)  # (resume=true: those scored above are kept)
     runs = work.relative_to(REPO) if work.is_relative_to(REPO) else work  # as the report says
     scene = (

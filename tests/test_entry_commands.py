@@ -16,6 +16,7 @@ import shlex
 import shutil
 import subprocess
 import sys
+import types
 from pathlib import Path
 
 import pandas as pd
@@ -161,14 +162,18 @@ def _reproduce_commands() -> list[list[str]]:
 REPRODUCE = _reproduce_commands()
 
 
-def _reproduce_main() -> object:
+def _reproduce_module() -> types.ModuleType:
     spec = importlib.util.spec_from_file_location(
         "reproduce", Path(CONFIG_DIR).parent / "sweeps" / "reproduce.py"
     )
     assert spec is not None and spec.loader is not None
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
-    return module.main
+    return module
+
+
+def _reproduce_main() -> object:
+    return _reproduce_module().main
 
 
 @pytest.mark.parametrize("args", REPRODUCE, ids=[shlex.join(a) or "(defaults)" for a in REPRODUCE])
@@ -300,6 +305,29 @@ def test_a_reproduction_piece_reports_with_the_packed_pieces(
     (report,) = [ln for ln in capsys.readouterr().out.splitlines() if "home_lab.report" in ln]
     assert " runs=[reports/medium/runs,multirun/reproduce/medium-seed1] " in report
     assert report.split()[-1] == "pack=true" or " pack=true " in report
+
+
+def test_training_only_sweeps_are_not_evaluated(tmp_path: Path) -> None:
+    """The data-scaling figure reads its runs' own val metrics: its finished jobs get no
+    evaluation (and a reproduction of it alone no completion model), where Table II's do."""
+    module, ran = _reproduce_module(), []
+
+    def step(name: str, args: list[str], *rest: object) -> bool:
+        ran.append(name)
+        return True
+
+    module.step = step  # records the plan of a real (not dry) run; trains nothing
+    for sweep in ("table2_output", "data_scaling"):  # a finished job of each
+        job = tmp_path / "work" / sweep / "0"
+        job.mkdir(parents=True)
+        (job / "metrics.json").write_text(json.dumps({"best_checkpoint": str(job / "b.ckpt")}))
+    work = [f"work={tmp_path / 'work'}", f"out={tmp_path / 'reports'}", "scale=medium"]
+    run_entry_point(module.main, "reproduce.py", [*work, "only=[table2_output,data_scaling]"])
+    assert "evaluate-table2_output-0" in ran and "completion" in ran
+    assert not [n for n in ran if n.endswith("data_scaling-0")]
+    ran.clear()
+    run_entry_point(module.main, "reproduce.py", [*work, "only=[data_scaling]"])
+    assert ran == ["constant_velocity", "evaluate-constant_velocity", "data_scaling", "report"]
 
 
 def test_sweep_overrides_reach_the_sweeps_only(capsys: pytest.CaptureFixture[str]) -> None:
