@@ -40,8 +40,11 @@ def qualitative(
 
     runs = [r for r in pick_runs(records, "heatmap", HEATMAP_SWEEPS) if r.kind == "train"]
     runs = [r for r in runs if r.ok and any((r.path / "checkpoints").glob("*.ckpt"))]
-    if not runs:
-        return figs.Figure("qualitative", None, "no heatmap training run with a checkpoint")
+    if not runs:  # (packed runs have no checkpoints: a piece without Table II's heatmap)
+        why = "no heatmap training run with a checkpoint"
+        if (out / "fig_qualitative.png").is_file():  # kept, but not vouched for by this report
+            why += "; the fig_qualitative.png in this folder is an earlier report's"
+        return figs.Figure("qualitative", None, why)
     try:
         path = qualitative_figure(runs[0].path, out, scenes, scene)
     except (OSError, ValueError, KeyError, RuntimeError) as exc:

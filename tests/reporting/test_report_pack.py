@@ -145,3 +145,19 @@ def test_unfinished_runs_are_not_packed(tmp_path: Path) -> None:
     report([work], tmp_path / "reports", pack=True)
     packed = tmp_path / "reports" / "runs" / "w" / "table2_output"
     assert (packed / "0" / "metrics.json").is_file() and not (packed / "1").exists()
+
+
+def test_a_report_without_a_checkpoint_disowns_an_earlier_qualitative_figure(
+    tmp_path: Path,
+) -> None:
+    """No heatmap run with a checkpoint (a piece reading packed runs): the panel is missing,
+    and a fig_qualitative.png that an earlier report left in the folder is named as its."""
+    from home_lab.reporting.build import qualitative
+
+    assert qualitative([], tmp_path, (0,)).note == "no heatmap training run with a checkpoint"
+    (tmp_path / "fig_qualitative.png").write_bytes(b"an earlier report's panel")
+    fig = qualitative([], tmp_path, (0,))
+    assert fig.path is None and "fig_qualitative.png in this folder is an earlier report's" in (
+        fig.note or ""
+    )
+    assert (tmp_path / "fig_qualitative.png").read_bytes() == b"an earlier report's panel"
