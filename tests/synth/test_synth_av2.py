@@ -296,13 +296,18 @@ def test_av2_package_reads_every_scenario(av2_world: Path) -> None:
 # --- the Argoverse 1 world as it was ---------------------------------------------------------
 
 #: Digest (:func:`_world_digest`) of the Argoverse 1 world below, as generated before the
-#: layouts existed: the Argoverse 1 output must not change without GENERATOR_VERSION.
-AV1_DIGEST = "acd4f6a6f90f590ea54ae7d8cd13627c671445763d4dd57f5698eeae91ad009a"
+#: layouts existed: the Argoverse 1 output must not change without GENERATOR_VERSION. (The
+#: origins' rounding came later, for CPUs with AVX-512; the exact digest of then,
+#: acd4f6a6..., is still what numpy's AVX2 path gives, NPY_DISABLE_CPU_FEATURES="X86_V4".)
+AV1_DIGEST = "d38d67ab37c70df1f761a4dc7023e1c9cc6935fd8a1a49fc2ca72b6c9bd9fe07"
 
 
 def _world_digest(root: Path) -> str:
-    """SHA-256 of every file's path and bytes; of an .h5 file, its groups' names, origins and
-    futures (not the HDF5 container's bytes, which depend on the library's version)."""
+    """SHA-256 of every file's path and bytes; of an .h5 file, its groups' names, origins (to
+    the micrometre) and futures (not the HDF5 container's bytes, which depend on the library's
+    version). An origin is a float64 pose from numpy's trigonometry, whose last bits differ
+    between its SIMD paths (AVX-512 against AVX2: 1e-14 m); everything written as text or
+    float16 is the same on both."""
     h = hashlib.sha256()
     for p in sorted(root.rglob("*")):
         if not p.is_file():
@@ -312,7 +317,7 @@ def _world_digest(root: Path) -> str:
             with h5py.File(p, "r") as f:
                 for key, g in f.items():
                     h.update(key.encode())
-                    h.update(g.attrs["origin"].tobytes())
+                    h.update(np.round(g.attrs["origin"], 6).tobytes())
                     h.update(g["future"][()].tobytes())
         else:
             h.update(p.read_bytes())
