@@ -52,6 +52,11 @@ def paper_records(records: Sequence[RunRecord]) -> list[RunRecord]:
     return [r for r in records if r.rules in (None, "argoverse1")]
 
 
+#: Sweeps whose runs train on a subset of the training split: never a fallback for a row or a
+#: figure of models trained on all of it (the data-scaling figure asks for them by name).
+SUBSET_SWEEPS = ("data_scaling",)
+
+
 def pick_runs(
     records: Sequence[RunRecord],
     model: str,
@@ -60,7 +65,8 @@ def pick_runs(
 ) -> list[RunRecord]:
     """The runs of one row: those of ``model`` from the first of ``sweeps`` that has any.
 
-    Falls back to runs of that model from any sweep (or none) when no preferred sweep has one;
+    Falls back to runs of that model from any sweep (or none) but :data:`SUBSET_SWEEPS` when no
+    preferred sweep has one;
     regression runs must have ``num_modes`` modes when it is given (6 for Table II). Of several
     folders of the same sweep, only the newest counts.
     """
@@ -73,7 +79,7 @@ def pick_runs(
         chosen = [r for r in pool if r.sweep == sweep]
         if chosen:
             return newest_sweep(chosen)
-    return pool
+    return [r for r in pool if r.sweep not in SUBSET_SWEEPS]  # (trained on part of the data)
 
 
 def unattributed(records: Sequence[RunRecord], sweeps: Sequence[str]) -> list[RunRecord]:

@@ -161,3 +161,17 @@ def test_a_report_without_a_checkpoint_disowns_an_earlier_qualitative_figure(
         fig.note or ""
     )
     assert (tmp_path / "fig_qualitative.png").read_bytes() == b"an earlier report's panel"
+
+
+def test_a_data_scaling_run_is_no_fallback_for_a_whole_data_row(tmp_path: Path) -> None:
+    """pick_runs falls back to any sweep's runs of the model, but not to the data-scaling
+    sweep's, which trained on part of the split (a packed 2k regression run once entered the
+    modalities figure that way)."""
+    from home_lab.reporting.cells import pick_runs
+    from home_lab.reporting.collect import RunRecord
+
+    whole = RunRecord(tmp_path / "t", "train", "ok", sweep="table2_output", model="regression")
+    part = RunRecord(tmp_path / "d", "train", "ok", sweep="data_scaling", model="regression")
+    assert pick_runs([whole, part], "regression", ("modalities",)) == [whole]
+    assert pick_runs([part], "regression", ("modalities",)) == []
+    assert pick_runs([whole, part], "regression", ("data_scaling",)) == [part]
