@@ -71,11 +71,13 @@ from pathlib import Path
 import hydra
 from omegaconf import DictConfig, OmegaConf
 
+from home_lab.reporting.cells import SCALING_SWEEP
+
 REPO = Path(__file__).resolve().parents[1]
 SWEEPS = ("table2_output", "modalities", "sampling", "data_scaling", "av2")
 #: Sweeps whose figure reads only the training runs' own val metrics (``metrics.json``): their
 #: jobs are not evaluated (the data-scaling figure: 15 minutes a heatmap job saved).
-TRAINING_ONLY = ("data_scaling",)
+TRAINING_ONLY = (SCALING_SWEEP,)
 #: The built-in synthetic worlds (generated on first use: no data.root needed).
 SYNTHETIC = ("synth", "synth_av2")
 SCALES = ("demo", "medium", "paper")  # the `preset` group

@@ -52,9 +52,11 @@ def paper_records(records: Sequence[RunRecord]) -> list[RunRecord]:
     return [r for r in records if r.rules in (None, "argoverse1")]
 
 
+#: The data-scaling sweep: its runs train on parts of the training split (2k, 8k, 32k).
+SCALING_SWEEP = "data_scaling"
 #: Sweeps whose runs train on a subset of the training split: never a fallback for a row or a
 #: figure of models trained on all of it (the data-scaling figure asks for them by name).
-SUBSET_SWEEPS = ("data_scaling",)
+SUBSET_SWEEPS = (SCALING_SWEEP,)
 
 
 def pick_runs(

@@ -21,6 +21,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from matplotlib.ticker import MaxNLocator, NullLocator  # noqa: E402
 
+from home_lab.reporting.cells import SCALING_SWEEP  # noqa: E402
 from home_lab.reporting.collect import RunRecord, read_log  # noqa: E402
 from home_lab.reporting.figures import Figure, run_labels, save_figure  # noqa: E402
 
@@ -70,7 +71,6 @@ CURVE_METRICS: tuple[str, ...] = ("MR_1", "MR_6", "minFDE_6")
 #: The learning curves add the heatmap's background mass per epoch (heatmap runs log it).
 LEARNING_METRICS: tuple[str, ...] = (*CURVE_METRICS, "background_mass")
 CURVE_MODELS: tuple[str, ...] = ("heatmap", "regression")
-SCALING_SWEEP = "data_scaling"
 #: Its whole-training-set point: Table II's runs of the same scale (not trained twice).
 FULL_DATA_SWEEP = "table2_output"
 
