@@ -177,10 +177,11 @@ def _epoch_points(frame: pd.DataFrame) -> pd.DataFrame:
     return v[["epoch", *cols]].rename(columns={"epoch": "x", **cols})
 
 
-def learning_curves(records: Sequence[RunRecord]) -> tuple[list[Curve], list[str]]:
-    """Val MR_1 / MR_6 / minFDE_6 per epoch from ``logs/metrics.csv``: one curve per sweep,
-    model, K and training-sample count (its seeds averaged; a label says how many of them are
-    unfinished, still training or stopped); and the runs left out."""
+def _learning_groups(
+    records: Sequence[RunRecord],
+) -> tuple[dict[str, list[tuple[RunRecord, pd.DataFrame]]], list[str]]:
+    """The per-epoch val points (:func:`_epoch_points`) of each training run a learning curve
+    draws, grouped by sweep, model, K and training-sample count; and the runs left out."""
     groups: dict[str, list[tuple[RunRecord, pd.DataFrame]]] = {}
     notes: list[str] = []
     missing: list[str] = []
@@ -195,6 +196,14 @@ def learning_curves(records: Sequence[RunRecord]) -> tuple[list[Curve], list[str
     if missing:
         notes.append(f"{len(missing)} run(s) without val metrics in logs/metrics.csv "
                      f"(e.g. {missing[0]})")  # fmt: skip
+    return groups, notes
+
+
+def learning_curves(records: Sequence[RunRecord]) -> tuple[list[Curve], list[str]]:
+    """Val MR_1 / MR_6 / minFDE_6 per epoch from ``logs/metrics.csv``: one curve per sweep,
+    model, K and training-sample count (its seeds averaged; a label says how many of them are
+    unfinished, still training or stopped); and the runs left out."""
+    groups, notes = _learning_groups(records)
     curves = []
     for label, members in groups.items():
         unfinished = sum(not r.ok for r, _ in members)
@@ -376,6 +385,62 @@ def scaling_lines(records: Sequence[RunRecord]) -> list[str]:
             moves.append(f"{m} {100 * -drop:+.1f} points (2 SE {100 * two_se:.1f}, {verdict})")
         if moves:
             line += f" From {a:,} to {b:,}: {', '.join(moves)}."
+        lines.append(line)
+    return lines
+
+
+def learning_lines(records: Sequence[RunRecord]) -> list[str]:
+    """Whether each learning curve has flattened: its per-epoch val MR_6 (the seeds' mean) and
+    how far its last epoch moved MR_1 and MR_6 (the mean over the seeds of each seed's change),
+    against two standard errors: binomial over the val scenes at each of the two epochs
+    (unpaired, so conservative: both are scored on the same scenes), plus the spread of the
+    seeds' changes over their count. A curve whose runs have not all finished, or that has
+    fewer than two epochs, says so instead."""
+    groups, _ = _learning_groups(records)
+    lines = []
+    for label, members in groups.items():
+        runs = [r for r, _ in members]
+        points = pd.concat([p for _, p in members])
+        by_epoch = {float(e): points[points["x"] == e] for e in points["x"].unique()}
+        head = f"- Learning curve, {label} (val, {len(runs)} run{'s' * (len(runs) > 1)}"
+        if any(not r.ok for r in runs) or len(by_epoch) < 2:
+            why = "unfinished" if any(not r.ok for r in runs) else "a single epoch"
+            lines.append(f"{head}): {why}; not judged.")
+            continue
+        epochs = sorted(by_epoch)
+        per_epoch = " / ".join(_fmt("MR_6", by_epoch[e]["MR_6"].mean()) for e in epochs)
+        line = f"{head}, {len(epochs)} epochs): MR_6 per epoch {per_epoch}."
+        scenes = {r.val_samples for r in runs}
+        n = scenes.pop() if len(scenes) == 1 else None
+        moves, signs = [], set()
+        for m in ("MR_1", "MR_6"):
+            pairs = np.array([
+                [v.get(e, np.nan) for e in epochs[-2:]]
+                for v in (p.set_index("x")[m] for _, p in members if m in p)
+            ]).reshape(-1, 2)  # fmt: skip
+            pairs = pairs[~np.isnan(pairs).any(axis=1)]  # (seeds, [before, last])
+            if n is None or len(pairs) == 0:
+                continue
+            changes = pairs[:, 1] - pairs[:, 0]
+            change = float(changes.mean())
+            rates = pairs.mean(axis=0)
+            var = float((rates * (1 - rates)).sum()) / n
+            if len(changes) > 1:
+                var += float(changes.var(ddof=1)) / len(changes)
+            two_se = 2 * var**0.5
+            beyond = abs(change) > two_se
+            signs |= {np.sign(change)} if beyond else set()
+            verdict = "beyond noise" if beyond else "within noise"
+            moves.append(f"{m} {100 * change:+.1f} points (2 SE {100 * two_se:.1f}, {verdict})")
+        if moves:
+            verdict = "flat at this resolution (no change beyond noise)"
+            if -1 in signs:
+                verdict = "still falling when training stopped (a longer schedule would gain)"
+            elif 1 in signs:
+                verdict = (
+                    "rising: it overfits its last epoch (the best-on-val checkpoint is scored)"
+                )
+            line += f" Its last epoch: {', '.join(moves)}: {verdict}."
         lines.append(line)
     return lines
 

@@ -21,7 +21,7 @@ from home_lab.reporting.cells import (
 )
 from home_lab.reporting.claims import expectations, pct
 from home_lab.reporting.collect import RunRecord
-from home_lab.reporting.curves import scaling_lines
+from home_lab.reporting.curves import learning_lines, scaling_lines
 from home_lab.reporting.figures import Figure
 from home_lab.reporting.kmeans_section import kmeans_fit_lines, kmeans_power_line
 from home_lab.reporting.latex import format_value
@@ -171,7 +171,8 @@ def diagnostics(records: Sequence[RunRecord]) -> list[str]:
             f"{pct(share.get('background_mass'))} farther than 5 m from both (background: what "
             "pulls KMeans centroids off the modes)."
         )
-    return lines + scaling_lines(records) + [line for e in evs for line in kmeans_fit_lines(e)]
+    lines += learning_lines(records) + scaling_lines(records)
+    return lines + [line for e in evs for line in kmeans_fit_lines(e)]
 
 
 def _portable(override: str) -> str:

@@ -296,3 +296,61 @@ def test_no_oracle_note_says_why_when_only_regression_was_scored(tmp_path: Path)
     assert not [k for k in refs if k.startswith("oracle")]
     assert any("none of the 1 evaluations" in n and "heatmap model" in n for n in notes)
     assert not any("no evaluation on the synthetic world" in n for n in notes)
+
+
+def _write_epochs(run: Path, per_epoch: list[tuple[float, float]]) -> None:
+    """A CSV log whose epoch e validated MR_1, MR_6 = per_epoch[e] (after its training rows)."""
+    rows: list[dict[str, float]] = []
+    for epoch, (mr1, mr6) in enumerate(per_epoch):
+        rows.append({"epoch": epoch, "step": 2 * epoch, "train/loss": 1.0})
+        rows.append({"epoch": epoch, "step": 2 * epoch + 1, "val/MR_1": mr1, "val/MR_6": mr6,
+                     "val/minFDE_6": 1.0})  # fmt: skip
+    (run / "logs").mkdir()
+    pd.DataFrame(rows).to_csv(run / "logs" / "metrics.csv", index=False)
+
+
+def test_learning_lines_judge_the_last_epoch_against_two_standard_errors(tmp_path: Path) -> None:
+    """The diagnostics' learning-curve lines: the last epoch's change of MR_1 and MR_6 (the
+    seeds' mean change) against two SEs (binomial over the 2,000 val scenes at both epochs
+    plus the spread of the seeds' changes), computed here with numpy; a falling, a flat, a
+    rising and an unfinished curve."""
+    curves = {  # sweep -> runs -> (MR_1, MR_6) per epoch
+        "falling": [[(0.70, 0.20), (0.60, 0.100), (0.55, 0.060)],
+                    [(0.70, 0.20), (0.62, 0.110), (0.56, 0.068)]],
+        "flat": [[(0.70, 0.20), (0.56, 0.061), (0.55, 0.060)]],
+        "rising": [[(0.70, 0.20), (0.50, 0.040), (0.51, 0.070)]],
+        "stopped": [[(0.70, 0.20), (0.60, 0.100)]],
+    }  # fmt: skip
+    for sweep, members in curves.items():
+        for seed, per_epoch in enumerate(members):
+            error = "killed" if sweep == "stopped" else None
+            val = None if error else {"MR_1": per_epoch[-1][0], "MR_6": per_epoch[-1][1]}
+            run = write_train_run(tmp_path / "runs" / f"{sweep}{seed}", "heatmap", sweep, seed,
+                                  val, error=error)  # fmt: skip
+            _set_config(run, source={"n_train": 32000, "n_val": 2000})
+            _write_epochs(run, per_epoch)
+    lines = {line.split(" (val")[0]: line for line in figs.learning_lines(
+        collect_runs([tmp_path / "runs"]))}  # fmt: skip
+    assert set(lines) == {f"- Learning curve, {s}/heatmap n=32000" for s in curves}
+
+    def two_se(before: list[float], last: list[float]) -> float:
+        b, a = np.array(before), np.array(last)
+        var = sum(p * (1 - p) / 2000 for p in (b.mean(), a.mean()))
+        if len(b) > 1:
+            var += np.var(a - b, ddof=1) / len(b)
+        return 2 * float(np.sqrt(var))
+
+    falling = lines["- Learning curve, falling/heatmap n=32000"]
+    assert falling.startswith("- Learning curve, falling/heatmap n=32000 (val, 2 runs, 3 epochs): "
+                              "MR_6 per epoch 20.0% / 10.5% / 6.4%.")  # fmt: skip
+    se1, se6 = two_se([0.60, 0.62], [0.55, 0.56]), two_se([0.10, 0.11], [0.06, 0.068])
+    assert f"MR_1 -5.5 points (2 SE {100 * se1:.1f}, beyond noise)" in falling
+    assert f"MR_6 -4.1 points (2 SE {100 * se6:.1f}, beyond noise)" in falling
+    assert falling.endswith("still falling when training stopped (a longer schedule would gain).")
+    flat = lines["- Learning curve, flat/heatmap n=32000"]
+    assert f"MR_6 -0.1 points (2 SE {100 * two_se([0.061], [0.060]):.1f}, within noise)" in flat
+    assert flat.endswith("flat at this resolution (no change beyond noise).")
+    rising = lines["- Learning curve, rising/heatmap n=32000"]
+    assert f"MR_6 +3.0 points (2 SE {100 * two_se([0.04], [0.07]):.1f}, beyond noise)" in rising
+    assert "rising: it overfits its last epoch" in rising
+    assert lines["- Learning curve, stopped/heatmap n=32000"].endswith("unfinished; not judged.")
