@@ -237,24 +237,34 @@ def protocol_line(result: TableResult) -> str:
 def scale_lines(records: Sequence[RunRecord]) -> list[str]:
     """What the runs' presets set (sizes in metres and pixels), one line per distinct scale. A
     run that sets only part of another's line (a regression or completion run has no target
-    sigma) adds no line of its own."""
-    found = {r.scale for r in records if r.kind == "train" and r.scale}
+    sigma) adds no line of its own. A warning names a preset whose runs of one model (the
+    seeds a table cell averages) differ in their settings; another model's (the completion
+    model, constant velocity) may train its own epochs."""
+    train = [r for r in records if r.kind == "train" and r.scale]
 
     def parts(scale: str) -> tuple[str, set[str]]:
         preset, _, rest = scale.partition(": ")
         return preset, set(rest.split(", "))
 
-    def covered(scale: str) -> bool:
-        preset, mine = parts(scale)
-        return any(o != scale and parts(o)[0] == preset and mine <= parts(o)[1] for o in found)
+    def distinct(found: set[str]) -> list[str]:
+        """``found`` less the scales that another of them covers."""
+        return sorted(s for s in found if not any(
+            o != s and parts(o)[0] == parts(s)[0] and parts(s)[1] <= parts(o)[1] for o in found
+        ))  # fmt: skip
 
-    scales = sorted(s for s in found if not covered(s))
+    scales = distinct({str(r.scale) for r in train})
     if not scales:
         return []
     lines = ["Scale of the runs (what the preset sets; physical sizes keep their meaning in "
              "metres across presets):", "", *(f"- {s}" for s in scales), ""]  # fmt: skip
-    presets = [parts(s)[0] for s in scales]
-    for preset in sorted({p for p in presets if presets.count(p) > 1}):
+    by_model: dict[str | None, set[str]] = {}
+    for r in train:
+        by_model.setdefault(getattr(r, "model", None), set()).add(str(r.scale))
+    mixed = set()
+    for found in by_model.values():
+        presets = [parts(s)[0] for s in distinct(found)]
+        mixed |= {p for p in presets if presets.count(p) > 1}
+    for preset in sorted(mixed):
         lines += [f"**Runs of {preset} were trained with different settings** (the lines "
                   "above): a table cell averages the seeds it has whatever their settings, so "
                   "rerun the odd ones before reading a mean.", ""]  # fmt: skip

@@ -342,6 +342,30 @@ def test_runs_of_one_preset_with_different_schedules_are_flagged(compose_config:
     ]
 
 
+def test_another_models_epochs_are_not_flagged(compose_config: Any) -> None:
+    """An 8-epoch heatmap run beside the completion model the reproduction trained at the
+    preset's 4 epochs: both lines are listed, but no warning (no table cell mixes them); two
+    heatmap seeds at 4 and 8 epochs are flagged."""
+    from types import SimpleNamespace
+
+    from home_lab.reporting.collect import describe_scale
+    from home_lab.reporting.readme import scale_lines
+
+    def run(model: str, *overrides: str) -> Any:
+        cfg = compose_config(["preset=medium", *overrides])
+        return SimpleNamespace(kind="train", model=model, scale=describe_scale(cfg))
+
+    longer = run("heatmap", "preset.max_epochs=8")
+    completion = run("completion", "experiment=completion")
+    lines = scale_lines([longer, completion])
+    assert "8 epochs" in longer.scale and "4 epochs" in completion.scale
+    assert sorted(x for x in lines if x.startswith("- ")) == sorted(
+        f"- {r.scale}" for r in (longer, completion))  # fmt: skip
+    assert not any("different settings" in x for x in lines)
+    flagged = scale_lines([longer, completion, run("heatmap")])
+    assert any(x.startswith("**Runs of preset=medium were trained") for x in flagged)
+
+
 def test_our_caption_names_the_split_our_cells_were_scored_on(tmp_path: Path) -> None:
     """The synthetic protocol scores test (after a val evaluation that fitted the
     calibration): our caption says "test split", the paper's table keeps its validation set;

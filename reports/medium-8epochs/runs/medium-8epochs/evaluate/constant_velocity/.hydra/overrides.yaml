@@ -1,0 +1,3 @@
+- ckpt_path=/work/main/multirun/reproduce/medium-8epochs/constant_velocity
+- split=test
+- sampler=mr

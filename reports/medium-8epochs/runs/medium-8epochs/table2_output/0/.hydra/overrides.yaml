@@ -1,0 +1,7 @@
+- seed=0
+- head=heatmap
+- +sweep=table2_output
+- preset=medium
+- data=synth
+- trainer.precision=32-true
+- preset.max_epochs=8
