@@ -60,7 +60,7 @@ demo: setup
 	$(PY) -m home_lab.report runs=$(DEMO) out=reports/demo qualitative_scene=$(AV2_SAMPLE)
 
 # Every table and figure of the paper and the Argoverse 2 table: sweeps -> evaluation ->
-# reports/ (SCALE = the preset: demo, about 24 min on 2 CPU cores; medium, about 10 hours for
+# reports/ (SCALE = the preset: demo, about 24 min on 2 CPU cores; medium, about 20 hours for
 # the paper's tables, in pieces: sweeps/README.md). make reproduce SCALE=paper DATA=argoverse1
 # ROOT=/data/av1. RESUME=true goes on where a stopped one stopped (finished runs and
 # evaluations kept); LAUNCHER=joblib trains one job per core at once (1.3x the samples/s of

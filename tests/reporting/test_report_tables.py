@@ -289,7 +289,7 @@ def test_claims_are_decided_beyond_two_standard_errors(
                   "sampling at 0.25 m/px, world 200000/39472/2000, 16 epochs, "
                   "MultiStepLR per epoch (x0.5 at 3/6/9/13)"),
         ("medium", "preset=medium: raster 112 px at 1.0 m/px, width 0.25, target sigma 2.0 m, "
-                   "sampling at 0.25 m/px, world 32000/2000/2000, 4 epochs, OneCycleLR per step"),
+                   "sampling at 0.25 m/px, world 32000/2000/2000, 8 epochs, OneCycleLR per step"),
     ],
     ids=["demo", "paper", "medium"],
 )  # fmt: skip
@@ -336,16 +336,16 @@ def test_runs_of_one_preset_with_different_schedules_are_flagged(compose_config:
 
     lines = scale_lines([run("preset=medium"), run("preset=medium", "schedule=step")])
     medium = [x for x in lines if x.startswith("- preset=medium")]
-    assert len(medium) == 2 and any("MultiStepLR per epoch (x0.5 at 2/3)" in x for x in medium)
+    assert len(medium) == 2 and any("MultiStepLR per epoch (x0.5 at 4/6)" in x for x in medium)
     assert [x for x in lines if "different settings" in x] == [
         next(x for x in lines if x.startswith("**Runs of preset=medium were trained"))
     ]
 
 
 def test_another_models_epochs_are_not_flagged(compose_config: Any) -> None:
-    """An 8-epoch heatmap run beside the completion model the reproduction trained at the
-    preset's 4 epochs: both lines are listed, but no warning (no table cell mixes them); two
-    heatmap seeds at 4 and 8 epochs are flagged."""
+    """An 8-epoch heatmap run beside a completion model trained at 4 epochs: both lines are
+    listed, but no warning (no table cell mixes them); two heatmap seeds at 4 and 8 epochs
+    are flagged."""
     from types import SimpleNamespace
 
     from home_lab.reporting.collect import describe_scale
@@ -355,14 +355,14 @@ def test_another_models_epochs_are_not_flagged(compose_config: Any) -> None:
         cfg = compose_config(["preset=medium", *overrides])
         return SimpleNamespace(kind="train", model=model, scale=describe_scale(cfg))
 
-    longer = run("heatmap", "preset.max_epochs=8")
-    completion = run("completion", "experiment=completion")
+    longer = run("heatmap")
+    completion = run("completion", "experiment=completion", "preset.max_epochs=4")
     lines = scale_lines([longer, completion])
     assert "8 epochs" in longer.scale and "4 epochs" in completion.scale
     assert sorted(x for x in lines if x.startswith("- ")) == sorted(
         f"- {r.scale}" for r in (longer, completion))  # fmt: skip
     assert not any("different settings" in x for x in lines)
-    flagged = scale_lines([longer, completion, run("heatmap")])
+    flagged = scale_lines([longer, completion, run("heatmap", "preset.max_epochs=4")])
     assert any(x.startswith("**Runs of preset=medium were trained") for x in flagged)
 
 
