@@ -1,0 +1,3 @@
+- ckpt_path=/work/main/multirun/reproduce/medium-scaling-regression-8k/constant_velocity
+- split=test
+- sampler=mr
