@@ -401,14 +401,14 @@ def learning_lines(records: Sequence[RunRecord]) -> list[str]:
     for label, members in groups.items():
         runs = [r for r, _ in members]
         points = pd.concat([p for _, p in members])
-        by_epoch = {float(e): points[points["x"] == e] for e in points["x"].unique()}
+        epochs = sorted(points["x"].unique())
         head = f"- Learning curve, {label} (val, {len(runs)} run{'s' * (len(runs) > 1)}"
-        if any(not r.ok for r in runs) or len(by_epoch) < 2:
+        if any(not r.ok for r in runs) or len(epochs) < 2:
             why = "unfinished" if any(not r.ok for r in runs) else "a single epoch"
             lines.append(f"{head}): {why}; not judged.")
             continue
-        epochs = sorted(by_epoch)
-        per_epoch = " / ".join(_fmt("MR_6", by_epoch[e]["MR_6"].mean()) for e in epochs)
+        mr6 = points.groupby("x")["MR_6"].mean() if "MR_6" in points else pd.Series()
+        per_epoch = " / ".join(_fmt("MR_6", mr6.get(e, np.nan)) for e in epochs)
         line = f"{head}, {len(epochs)} epochs): MR_6 per epoch {per_epoch}."
         scenes = {r.val_samples for r in runs}
         n = scenes.pop() if len(scenes) == 1 else None
