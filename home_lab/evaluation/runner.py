@@ -29,7 +29,13 @@ from home_lab.evaluation.calibration import endpoint_nll, reliability
 from home_lab.evaluation.calibration_map import PowerCalibration, apply_miss_power, fit_miss_power
 from home_lab.evaluation.completion import Completion
 from home_lab.evaluation.oracle import OracleForecaster
-from home_lab.evaluation.scoring import Scores, curve_values, headline_values, standard_error
+from home_lab.evaluation.scoring import (
+    Scores,
+    curve_values,
+    headline_values,
+    paired_se,
+    standard_error,
+)
 from home_lab.lit_module import HomeLitModule
 from home_lab.metrics.heatmap_mass import heatmap_mass
 from home_lab.models.forecasts import Forecasts
@@ -122,6 +128,7 @@ class Evaluator:
         self.rules = rules
         self.scores = Scores()
         self.reference_scores = {name: Scores() for name in self.references}
+        self.reference_aligned = {name: True for name in self.references}  # every scored scene
         self.expected: list[np.ndarray] = []
         self.observed: list[np.ndarray] = []
         self.nll: list[np.ndarray] = []
@@ -248,6 +255,8 @@ class Evaluator:
         for name, reference in self.references.items():  # references work on the host
             known, rfc = self.reference_forecasts(reference, batch)
             self._score(self.reference_scores[name], rfc, ok.cpu()[known], fut.cpu()[known])
+            if bool((ok.cpu() & ~known.cpu()).any()):  # a scene the model scored, it did not
+                self.reference_aligned[name] = False
 
     def run(self, batches: Iterable[Batch]) -> EvalResult:
         """Evaluate every batch; returns the summary."""
@@ -261,6 +270,12 @@ class Evaluator:
         for label, entry in self.power_cal.calibrated().items():
             samplers[label]["calibrated"] = entry
         references = {name: sc.summary() for name, sc in self.reference_scores.items()}
+        for name, summary in references.items():  # paired with the model on the same scenes
+            if self.reference_aligned[name]:
+                for label, block in summary.items():
+                    block["se_vs_model"] = paired_se(
+                        self.scores, self.reference_scores[name], label
+                    )
         return EvalResult(
             samplers=samplers,
             references={name: r for name, r in references.items() if r},

@@ -123,6 +123,24 @@ class Scores:
         return out
 
 
+def paired_se(model: Scores, reference: Scores, label: str) -> dict[str, float]:
+    """Standard error of the per-scene difference ``model - reference`` of each headline
+    metric of ``label`` that both scored, over the same scenes in the same order (the caller
+    makes sure: a reference that skipped a scene the model scored has no paired errors).
+
+    With each side's own ``se`` it gives their covariance, so the report can test a linear
+    goal such as ``model - 1.5 * oracle < 0`` on the scenes both share.
+    """
+    if label not in model.values or label not in reference.values:
+        return {}
+    a, b = model.per_sample(label), reference.per_sample(label)
+    return {
+        k: standard_error(a[k] - b[k])
+        for k in a
+        if "@" not in k and k in b and len(a[k]) == len(b[k])
+    }
+
+
 def standard_error(values: np.ndarray) -> float:
     """Standard error of the mean of (N,) values (NaN for N < 2)."""
     n = len(values)

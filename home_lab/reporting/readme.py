@@ -3,6 +3,7 @@ figures, expectations, oracle, commands."""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -81,18 +82,79 @@ def oracle_section(records: Sequence[RunRecord]) -> list[str]:
     return lines
 
 
-def gap_lines(model: dict, oracle: dict, observable: dict) -> list[str]:
-    """The model's distance to the oracle (MR_1 in points, minFDE_6 as a ratio), split into
-    the world's share (observable reference - oracle) and the model's (model - observable)."""
+#: The issue's goals for the model against the oracle: MR_1 within 15 points, minFDE_6 within
+#: 1.5x; each a linear statistic ``model - factor * oracle - offset`` that is met below zero.
+GOALS = {"MR_1": (1.0, 0.15), "minFDE_6": (1.5, 0.0)}
+
+
+def goal_se(pairs: Sequence[tuple[dict, dict]], key: str, factor: float) -> float | None:
+    """Standard error of the mean over seeds of ``model - factor * oracle`` on ``key``.
+
+    ``pairs`` holds each evaluation's (model, oracle) blocks of one sampler. Per evaluation the
+    scenes' error is ``se_m^2 + f^2 se_o^2 - 2 f cov``, where ``cov`` comes from the paired
+    error the evaluator records (``se_vs_model``: ``se_d^2 = se_m^2 + se_o^2 - 2 cov``; missing,
+    0: the unpaired bound, larger since a hard scene is hard for both); over seeds, as
+    :func:`~home_lab.reporting.cells.cell_se`: the mean of those plus the seeds' spread / n.
+    None if an evaluation lacks the model's or the oracle's SE.
+    """
+    variances, values = [], []
+    for model, oracle in pairs:
+        se_m = (model.get("se") or {}).get(key)
+        se_o = (oracle.get("se") or {}).get(key)
+        if se_m is None or se_o is None or key not in model or key not in oracle:
+            return None
+        se_d = (oracle.get("se_vs_model") or {}).get(key)
+        cov = 0.0 if se_d is None else (se_m**2 + se_o**2 - se_d**2) / 2
+        variances.append(se_m**2 + factor**2 * se_o**2 - 2 * factor * cov)
+        values.append(float(model[key]) - factor * float(oracle[key]))
+    if not values:
+        return None
+    var = max(sum(variances) / len(values), 0.0)
+    if len(values) >= 2:
+        mean = sum(values) / len(values)
+        var += sum((v - mean) ** 2 for v in values) / (len(values) - 1) / len(values)
+    return math.sqrt(var)
+
+
+def _goal_verdict(excess: float, se: float) -> str:
+    """``excess`` above the goal (< 0: met) against two standard errors."""
+    if excess + 2 * se < 0:
+        return "met beyond noise"
+    if excess - 2 * se > 0:
+        return "missed beyond noise"
+    return "within noise of the goal: undecided"
+
+
+def gap_lines(
+    model: dict, oracle: dict, observable: dict, noise: dict[str, float | None] | None = None
+) -> list[str]:
+    """The model's distance to the oracle (MR_1 in points, minFDE_6 as a ratio) against the
+    goals (:data:`GOALS`), with a verdict where ``noise`` gives a goal statistic's SE
+    (:func:`goal_se`), split into the world's share (observable reference - oracle) and the
+    model's (model - observable)."""
     keys = ("MR_1", "MR_6", "minFDE_6")
     if not all(k in model and k in oracle for k in keys):
         return []
-    d_mr1 = 100 * (float(model["MR_1"]) - float(oracle["MR_1"]))
-    ratio = float(model["minFDE_6"]) / max(float(oracle["minFDE_6"]), 1e-9)
+    se = {k: v for k, v in (noise or {}).items() if v is not None}
+    (f1, off1), (f6, _) = GOALS["MR_1"], GOALS["minFDE_6"]
+    m1, o1 = float(model["MR_1"]), float(oracle["MR_1"])
+    m6, o6 = float(model["minFDE_6"]), float(oracle["minFDE_6"])
+    mr1 = f"{100 * (m1 - o1):+.1f} points"
+    mr1_goal = f"goal within {100 * off1:g}"
+    if "MR_1" in se:
+        mr1 += f", 2 SE {200 * se['MR_1']:.1f}"
+        mr1_goal += f": {_goal_verdict(m1 - f1 * o1 - off1, se['MR_1'])}"
+    fde_goal = f"goal within {f6:g}x"
+    if "minFDE_6" in se:
+        excess = m6 - f6 * o6
+        fde_goal += (
+            f": model - {f6:g} x oracle = {excess:+.2f} m, 2 SE {2 * se['minFDE_6']:.2f}, "
+            f"{_goal_verdict(excess, se['minFDE_6'])}"
+        )
+    d_mr1 = 100 * (m1 - o1)
     out = [
-        f"- Model against oracle: MR_1 {pct(model['MR_1'])} vs {pct(oracle['MR_1'])} "
-        f"({d_mr1:+.1f} points; goal within 15), minFDE_6 {float(model['minFDE_6']):.2f} m vs "
-        f"{float(oracle['minFDE_6']):.2f} m ({ratio:.2f}x; goal within 1.5x), MR_6 "
+        f"- Model against oracle: MR_1 {pct(m1)} vs {pct(o1)} ({mr1}; {mr1_goal}), minFDE_6 "
+        f"{m6:.2f} m vs {o6:.2f} m ({m6 / max(o6, 1e-9):.2f}x; {fde_goal}), MR_6 "
         f"{pct(model['MR_6'])} vs {pct(oracle['MR_6'])}."
     ]
     if all(k in observable for k in keys):
@@ -151,7 +213,9 @@ def diagnostics(records: Sequence[RunRecord]) -> list[str]:
                 "K = 6 samplers have modes to find."
             )
         )
-        lines += gap_lines(mr, oracle, observable)
+        pairs = [(m, _block(e, "oracle", "mr")) for m, e in zip(per_seed, evs, strict=True)]
+        noise = {k: goal_se(pairs, k, f) for k, (f, _) in GOALS.items()}
+        lines += gap_lines(mr, oracle, observable, noise)
     if len(evs) > 1 and all(all(k in b for k in keys) for b in per_seed):
         each = "; ".join(
             f"seed {e.seed}: MR_1 {pct(b['MR_1'])}, MR_6 {pct(b['MR_6'])}, minFDE_6 "

@@ -238,3 +238,23 @@ def test_scores_record_standard_errors_and_paired_differences() -> None:
     assert paired == pytest.approx((other - mr).std(ddof=1) / np.sqrt(50))
     assert paired < out["nms"]["se"]["MR_6"]  # type: ignore[index]  # pairing removes shared noise
     assert "se_vs_mr" not in out["mr"]
+
+
+def test_paired_se_is_the_error_of_the_per_scene_difference_to_a_reference() -> None:
+    """paired_se(model, oracle) = std(model - oracle, ddof=1) / sqrt(N) per shared metric."""
+    from home_lab.evaluation.scoring import Scores, paired_se
+
+    rng = np.random.default_rng(5)
+    model_fde = rng.gamma(2.0, 0.6, 40)
+    oracle_fde = 0.5 * model_fde + rng.gamma(2.0, 0.1, 40)  # hard scenes hard for both
+    model, oracle = Scores(), Scores()
+    for half in (slice(0, 25), slice(25, 40)):  # two batches, concatenated in order
+        model.add("mr", {"minFDE_6": torch.tensor(model_fde[half]), "MR_k@1": torch.zeros(1)})
+        oracle.add("mr", {"minFDE_6": torch.tensor(oracle_fde[half])})
+    out = paired_se(model, oracle, "mr")
+    assert set(out) == {"minFDE_6"}  # curve points and metrics one side lacks are left out
+    diff = model_fde - oracle_fde
+    assert out["minFDE_6"] == pytest.approx(diff.std(ddof=1) / np.sqrt(40))
+    se_m, se_o = model_fde.std(ddof=1) / np.sqrt(40), oracle_fde.std(ddof=1) / np.sqrt(40)
+    assert out["minFDE_6"] < (se_m**2 + se_o**2) ** 0.5  # correlated scenes: pairing tightens
+    assert paired_se(model, oracle, "nms") == {}

@@ -128,6 +128,13 @@ def test_evaluate_all_samplers(trained: tuple[Path, Path]) -> None:
     assert set(fde0.pop("se_vs_mr").values()) == {0.0}  # L = 0 is the MR sampler, scene by scene
     assert fde0 == m["samplers"]["mr"]
     assert m["oracle"]["mr"]["MR_6"] <= m["samplers"]["mr"]["MR_6"]
+    for ref in ("oracle", "observable"):  # paired with the model on the same 8 scenes
+        for label, entry in m[ref].items():
+            model, paired = m["samplers"][label], entry["se_vs_model"]
+            assert set(paired) == set(entry["se"])
+            for k, se in paired.items():  # |correlation| <= 1 bounds the difference's error
+                a, b = model["se"][k], entry["se"][k]
+                assert abs(a - b) - 1e-9 <= se <= a + b + 1e-9, (ref, label, k)
     cal = m["calibration"]
     assert len(cal["bins"]) == 11 and sum(cal["count"]) == m["num_labelled"] == 8
     assert math.isfinite(m["nll"]) and m["nll"] > 0

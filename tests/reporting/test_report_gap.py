@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
-from home_lab.reporting.readme import gap_lines
+import numpy as np
+import pytest
+
+from home_lab.reporting.readme import gap_lines, goal_se
 
 
 def test_gap_is_split_at_the_observable_reference() -> None:
@@ -20,3 +23,39 @@ def test_without_observable_only_the_gap() -> None:
                       {"MR_1": 0.3, "MR_6": 0.0, "minFDE_6": 0.8}, {})  # fmt: skip
     assert len(lines) == 1 and "+10.0 points" in lines[0] and "1.25x" in lines[0]
     assert gap_lines({"MR_1": 0.4}, {"MR_1": 0.3}, {}) == []  # incomplete: nothing claimed
+
+
+def test_goal_verdicts_against_two_standard_errors() -> None:
+    """A goal is met (or missed) only beyond two SE of ``model - factor * oracle``."""
+    model = {"MR_1": 0.52, "MR_6": 0.03, "minFDE_6": 1.00}
+    oracle = {"MR_1": 0.35, "MR_6": 0.01, "minFDE_6": 0.60}
+    met = gap_lines(model, {**oracle, "minFDE_6": 0.80}, {}, {"MR_1": 0.005, "minFDE_6": 0.01})
+    assert "(+17.0 points, 2 SE 1.0; goal within 15: missed beyond noise)" in met[0]
+    assert "model - 1.5 x oracle = -0.20 m, 2 SE 0.02, met beyond noise" in met[0]
+    close = gap_lines(model, oracle, {}, {"MR_1": 0.02, "minFDE_6": None})
+    assert "2 SE 4.0; goal within 15: within noise of the goal: undecided" in close[0]
+    assert "(1.67x; goal within 1.5x)," in close[0]  # no SE: no verdict
+
+
+def test_goal_se_pairs_the_model_with_the_oracle_on_the_same_scenes() -> None:
+    """Against per-scene values written out in numpy: the paired SE of m - 1.5 o."""
+    rng = np.random.default_rng(0)
+    hard = rng.gamma(2.0, 0.4, 500)  # a hard scene is hard for both
+    m, o = hard + rng.gamma(2.0, 0.1, 500), 0.6 * hard + rng.gamma(1.0, 0.05, 500)
+
+    def se(v: np.ndarray) -> float:
+        return float(v.std(ddof=1) / np.sqrt(len(v)))
+
+    model = {"minFDE_6": float(m.mean()), "se": {"minFDE_6": se(m)}}
+    oracle = {"minFDE_6": float(o.mean()), "se": {"minFDE_6": se(o)}}
+    paired = {**oracle, "se_vs_model": {"minFDE_6": se(m - o)}}
+    got = goal_se([(model, paired)], "minFDE_6", 1.5)
+    assert got == pytest.approx(se(m - 1.5 * o), rel=1e-9)
+    unpaired = goal_se([(model, oracle)], "minFDE_6", 1.5)
+    assert unpaired == pytest.approx(np.hypot(se(m), 1.5 * se(o)))
+    assert got < unpaired  # the shared scenes' error cancels
+    # two seeds: their mean's SE adds the spread of their values
+    model2 = {**model, "minFDE_6": float(m.mean()) + 0.1}
+    two = goal_se([(model, paired), (model2, paired)], "minFDE_6", 1.5)
+    assert two == pytest.approx(np.sqrt(se(m - 1.5 * o) ** 2 + 0.1**2 / 2 / 2))
+    assert goal_se([({"minFDE_6": 1.0}, paired)], "minFDE_6", 1.5) is None

@@ -22,6 +22,9 @@ MR1 = (0.50, 0.52, 0.57)  # the three seeds' test MR_1, MR_6, minFDE_6 (MR sampl
 MR6 = (0.05, 0.06, 0.10)
 FDE6 = (1.00, 1.10, 0.90)
 SE6 = (0.004, 0.005, 0.006)  # each evaluation's scene-sampling SE of MR_6
+SE1, SE_FDE = (0.011, 0.012, 0.010), (0.015, 0.016, 0.014)  # of MR_1 and minFDE_6
+ORACLE_SE = {"MR_1": 0.010, "minFDE_6": 0.012}  # the oracle's, and paired with each seed:
+PAIRED = ({"MR_1": 0.008, "minFDE_6": 0.010}, {"MR_1": 0.009}, {"MR_1": 0.007})  # seed 1: none
 ORACLE = {"minFDE_1": 2.7, "MR_1": 0.35, "minFDE_6": 0.65, "MR_6": 0.011}
 OBSERVABLE = {"minFDE_1": 3.1, "MR_1": 0.45, "minFDE_6": 0.85, "MR_6": 0.03}
 NEAR_TRUTH = (0.20, 0.25, 0.30)
@@ -36,10 +39,12 @@ def heatmap_test_evaluation(run: Path, train: Path, seed: int) -> None:
     m["split"], m["num_samples"] = "test", 2000
     m["seed"] = 0  # the evaluator's own seed (home_lab.evaluate seed=0), not the model's
     m["samplers"]["mr"] = {"minFDE_1": 3.0, "MR_1": MR1[seed], "MR_6": MR6[seed],
-                           "minFDE_6": FDE6[seed], "se": {"MR_6": SE6[seed]}}  # fmt: skip
+                           "minFDE_6": FDE6[seed], "se": {"MR_6": SE6[seed],
+                           "MR_1": SE1[seed], "minFDE_6": SE_FDE[seed]}}  # fmt: skip
     m["samplers"]["mr"]["p_minFDE_6"] = P_FDE[seed][0]
     m["samplers"]["mr"]["calibrated"] = {"p_minFDE_6": P_FDE[seed][1], "power": POWER[seed]}
-    m["oracle"] = {"mr": ORACLE, "kmeans": ORACLE}
+    oracle = {**ORACLE, "se": ORACLE_SE, "se_vs_model": PAIRED[seed]}
+    m["oracle"] = {"mr": oracle, "kmeans": oracle}
     m["observable"] = {"mr": OBSERVABLE, "kmeans": OBSERVABLE}
     mass = {"mass_near_truth": NEAR_TRUTH[seed], "mass_near_modes": 0.6, "background_mass": 0.1}
     m["heatmap_mass"] = {"sampler": "mr", **{k: {"mean": v} for k, v in mass.items()}}
@@ -95,8 +100,29 @@ def test_the_diagnostics_give_the_mean_its_noise_over_seeds_and_each_seed(readme
     ) in text
     gap = 100 * (np.mean(MR1) - ORACLE["MR_1"])
     ratio = np.mean(FDE6) / ORACLE["minFDE_6"]
-    assert f"({gap:+.1f} points; goal within 15), minFDE_6 {np.mean(FDE6):.2f} m" in text
-    assert f"({ratio:.2f}x; goal within 1.5x)" in text
+
+    def goal_se(key: str, se_m: tuple[float, ...], value: np.ndarray, f: float) -> float:
+        """Per seed se_m^2 + f^2 se_o^2 - 2 f cov (cov from the paired SE; none: 0), their
+        mean plus the variance of the seeds' values / 3."""
+        se_o = ORACLE_SE[key]
+        cov = [0.0 if key not in p else (a**2 + se_o**2 - p[key] ** 2) / 2
+               for a, p in zip(se_m, PAIRED, strict=True)]  # fmt: skip
+        per = [a**2 + f**2 * se_o**2 - 2 * f * c for a, c in zip(se_m, cov, strict=True)]
+        return float(np.sqrt(np.mean(per) + np.var(value, ddof=1) / 3))
+
+    se1 = goal_se("MR_1", SE1, np.array(MR1), 1.0)
+    se6 = goal_se("minFDE_6", SE_FDE, np.array(FDE6), 1.5)
+    excess = np.mean(FDE6) - 1.5 * ORACLE["minFDE_6"]  # 1.00 - 0.975 = +0.025 m
+    assert abs(gap - 15) < 2 * 100 * se1  # +18.0 points: the seeds' spread leaves it open
+    assert abs(excess) < 2 * se6
+    assert (
+        f"({gap:+.1f} points, 2 SE {200 * se1:.1f}; goal within 15: within noise of the goal: "
+        f"undecided), minFDE_6 {np.mean(FDE6):.2f} m"
+    ) in text
+    assert (
+        f"({ratio:.2f}x; goal within 1.5x: model - 1.5 x oracle = {excess:+.2f} m, 2 SE "
+        f"{2 * se6:.2f}, within noise of the goal: undecided)"
+    ) in text
     each = "; ".join(
         f"seed {s}: MR_1 {100 * MR1[s]:.1f}%, MR_6 {100 * MR6[s]:.1f}%, minFDE_6 {FDE6[s]:.2f} m"
         for s in range(3)
