@@ -148,7 +148,7 @@ def gap_lines(
     if "minFDE_6" in se:
         excess = m6 - f6 * o6
         fde_goal += (
-            f": model - {f6:g} x oracle = {excess:+.2f} m, 2 SE {2 * se['minFDE_6']:.2f}, "
+            f": model - {f6:g} x oracle = {excess:+.3f} m, 2 SE {2 * se['minFDE_6']:.3f}, "
             f"{_goal_verdict(excess, se['minFDE_6'])}"
         )
     d_mr1 = 100 * (m1 - o1)

@@ -31,7 +31,7 @@ def test_goal_verdicts_against_two_standard_errors() -> None:
     oracle = {"MR_1": 0.35, "MR_6": 0.01, "minFDE_6": 0.60}
     met = gap_lines(model, {**oracle, "minFDE_6": 0.80}, {}, {"MR_1": 0.005, "minFDE_6": 0.01})
     assert "(+17.0 points, 2 SE 1.0; goal within 15: missed beyond noise)" in met[0]
-    assert "model - 1.5 x oracle = -0.20 m, 2 SE 0.02, met beyond noise" in met[0]
+    assert "model - 1.5 x oracle = -0.200 m, 2 SE 0.020, met beyond noise" in met[0]
     close = gap_lines(model, oracle, {}, {"MR_1": 0.02, "minFDE_6": None})
     assert "2 SE 4.0; goal within 15: within noise of the goal: undecided" in close[0]
     assert "(1.67x; goal within 1.5x)," in close[0]  # no SE: no verdict

@@ -120,8 +120,8 @@ def test_the_diagnostics_give_the_mean_its_noise_over_seeds_and_each_seed(readme
         f"undecided), minFDE_6 {np.mean(FDE6):.2f} m"
     ) in text
     assert (
-        f"({ratio:.2f}x; goal within 1.5x: model - 1.5 x oracle = {excess:+.2f} m, 2 SE "
-        f"{2 * se6:.2f}, within noise of the goal: undecided)"
+        f"({ratio:.2f}x; goal within 1.5x: model - 1.5 x oracle = {excess:+.3f} m, 2 SE "
+        f"{2 * se6:.3f}, within noise of the goal: undecided)"
     ) in text
     each = "; ".join(
         f"seed {s}: MR_1 {100 * MR1[s]:.1f}%, MR_6 {100 * MR6[s]:.1f}%, minFDE_6 {FDE6[s]:.2f} m"
