@@ -282,10 +282,18 @@ def cell_se(
         if value is not None:
             ses.append(se)
             values.append(value)
-    n = len(ses)
+    return seeds_se([s * s for s in ses], values)
+
+
+def seeds_se(variances: Sequence[float], values: Sequence[float]) -> float | None:
+    """Standard error of the mean over seeds of ``values`` whose scene-sampling variances
+    are ``variances``: the seeds share the scenes, so that error does not average out, and
+    their spread adds to it (``mean(variances) + var(values) / n``; :func:`cell_se`). None
+    for no seed."""
+    n = len(values)
     if n == 0:
         return None
-    var = sum(s * s for s in ses) / n
+    var = max(sum(variances) / n, 0.0)
     if n >= 2:
         mean = sum(values) / n
         var += sum((v - mean) ** 2 for v in values) / (n - 1) / n

@@ -3,7 +3,6 @@ figures, expectations, oracle, commands."""
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -18,6 +17,7 @@ from home_lab.reporting.cells import (
     run_metrics,
     sampler_order,
     scored_evaluations,
+    seeds_se,
     sources,
 )
 from home_lab.reporting.claims import expectations, pct
@@ -93,8 +93,8 @@ def goal_se(pairs: Sequence[tuple[dict, dict]], key: str, factor: float) -> floa
     ``pairs`` holds each evaluation's (model, oracle) blocks of one sampler. Per evaluation the
     scenes' error is ``se_m^2 + f^2 se_o^2 - 2 f cov``, where ``cov`` comes from the paired
     error the evaluator records (``se_vs_model``: ``se_d^2 = se_m^2 + se_o^2 - 2 cov``; missing,
-    0: the unpaired bound, larger since a hard scene is hard for both); over seeds, as
-    :func:`~home_lab.reporting.cells.cell_se`: the mean of those plus the seeds' spread / n.
+    0: the unpaired bound, larger since a hard scene is hard for both); over seeds
+    :func:`~home_lab.reporting.cells.seeds_se`.
     None if an evaluation lacks the model's or the oracle's SE.
     """
     variances, values = [], []
@@ -107,13 +107,7 @@ def goal_se(pairs: Sequence[tuple[dict, dict]], key: str, factor: float) -> floa
         cov = 0.0 if se_d is None else (se_m**2 + se_o**2 - se_d**2) / 2
         variances.append(se_m**2 + factor**2 * se_o**2 - 2 * factor * cov)
         values.append(float(model[key]) - factor * float(oracle[key]))
-    if not values:
-        return None
-    var = max(sum(variances) / len(values), 0.0)
-    if len(values) >= 2:
-        mean = sum(values) / len(values)
-        var += sum((v - mean) ** 2 for v in values) / (len(values) - 1) / len(values)
-    return math.sqrt(var)
+    return seeds_se(variances, values)
 
 
 def _goal_verdict(excess: float, se: float) -> str:
