@@ -296,8 +296,9 @@ def scale_lines(records: Sequence[RunRecord]) -> list[str]:
     """What the runs' presets set (sizes in metres and pixels), one line per distinct scale. A
     run that sets only part of another's line (a regression or completion run has no target
     sigma) adds no line of its own. A warning names a preset whose runs of one model (the
-    seeds a table cell averages) differ in their settings; another model's (the completion
-    model, constant velocity) may train its own epochs."""
+    seeds a table cell averages) differ in their settings, and what differs (constant velocity,
+    which learns nothing, is not compared); another model's (the completion model) may train
+    its own epochs."""
     train = [r for r in records if r.kind == "train" and r.scale]
 
     def parts(scale: str) -> tuple[str, set[str]]:
@@ -315,17 +316,30 @@ def scale_lines(records: Sequence[RunRecord]) -> list[str]:
         return []
     lines = ["Scale of the runs (what the preset sets; physical sizes keep their meaning in "
              "metres across presets):", "", *(f"- {s}" for s in scales), ""]  # fmt: skip
-    by_model: dict[str | None, set[str]] = {}
-    for r in train:
-        by_model.setdefault(getattr(r, "model", None), set()).add(str(r.scale))
-    mixed = set()
-    for found in by_model.values():
-        presets = [parts(s)[0] for s in distinct(found)]
-        mixed |= {p for p in presets if presets.count(p) > 1}
-    for preset in sorted(mixed):
-        lines += [f"**Runs of {preset} were trained with different settings** (the lines "
-                  "above): a table cell averages the seeds it has whatever their settings, so "
-                  "rerun the odd ones before reading a mean.", ""]  # fmt: skip
+    by_model: dict[str, list[RunRecord]] = {}
+    for r in train:  # constant velocity learns nothing: its epochs are moot
+        if getattr(r, "model", None) != "constant_velocity":
+            by_model.setdefault(str(getattr(r, "model", None)), []).append(r)
+    mixed: dict[str, list[str]] = {}  # preset -> what differs, model by model
+    for model, runs in sorted(by_model.items()):
+        found = distinct({str(r.scale) for r in runs})
+        for preset in sorted({parts(s)[0] for s in found}):
+            own = [s for s in found if parts(s)[0] == preset]
+            if len(own) < 2:
+                continue
+            common = set.intersection(*(parts(s)[1] for s in own))
+            each = []
+            for scale in own:
+                who = [r for r in runs if str(r.scale) == scale]
+                names = ", ".join(f"`{r.label()}`" for r in who if hasattr(r, "label"))
+                diff = ", ".join(sorted(parts(scale)[1] - common))
+                count = f"{len(who)} run" + ("s" if len(who) > 1 else "")
+                each.append(f"{diff} ({names or count})")
+            mixed.setdefault(preset, []).append(f"{model}: " + " against ".join(each))
+    for preset, what in mixed.items():
+        lines += [f"**Runs of {preset} were trained with different settings** ("
+                  f"{'; '.join(what)}): a table cell averages the seeds it has whatever their "
+                  "settings, so rerun the odd ones before reading a mean.", ""]  # fmt: skip
     return lines
 
 

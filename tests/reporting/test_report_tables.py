@@ -363,7 +363,13 @@ def test_another_models_epochs_are_not_flagged(compose_config: Any) -> None:
         f"- {r.scale}" for r in (longer, completion))  # fmt: skip
     assert not any("different settings" in x for x in lines)
     flagged = scale_lines([longer, completion, run("heatmap", "preset.max_epochs=4")])
-    assert any(x.startswith("**Runs of preset=medium were trained") for x in flagged)
+    warning = next(x for x in flagged if x.startswith("**Runs of preset=medium were trained"))
+    # the model whose runs differ and what differs: not the completion model's epochs
+    assert "(heatmap: 4 epochs (1 run) against 8 epochs (1 run)):" in warning
+    assert "completion" not in warning
+    cv = [run("constant_velocity", "model=constant_velocity", f"preset.max_epochs={n}")
+          for n in (4, 8)]  # fmt: skip
+    assert not any("different settings" in x for x in scale_lines([longer, *cv]))
 
 
 def test_our_caption_names_the_split_our_cells_were_scored_on(tmp_path: Path) -> None:
