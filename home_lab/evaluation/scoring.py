@@ -114,11 +114,7 @@ class Scores:
             headline = [k for k in per if "@" not in k]
             entry["se"] = {k: standard_error(per[k]) for k in headline}
             if ref is not None and label != reference:
-                entry[f"se_vs_{reference}"] = {
-                    k: standard_error(per[k] - ref[k])
-                    for k in headline
-                    if k in ref and len(ref[k]) == len(per[k])
-                }
+                entry[f"se_vs_{reference}"] = _paired(per, ref)
             out[label] = entry
         return out
 
@@ -133,7 +129,11 @@ def paired_se(model: Scores, reference: Scores, label: str) -> dict[str, float]:
     """
     if label not in model.values or label not in reference.values:
         return {}
-    a, b = model.per_sample(label), reference.per_sample(label)
+    return _paired(model.per_sample(label), reference.per_sample(label))
+
+
+def _paired(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> dict[str, float]:
+    """Per headline metric both hold for the same number of scenes: the SE of ``a - b``."""
     return {
         k: standard_error(a[k] - b[k])
         for k in a
