@@ -29,7 +29,7 @@ from omegaconf.errors import OmegaConfBaseException
 
 from home_lab.config import CONFIG_DIR
 from home_lab.reporting.build import Report, build_report
-from home_lab.reporting.collect import collect_runs
+from home_lab.reporting.collect import RunRecord, collect_runs
 from home_lab.reporting.pack import pack_runs
 
 #: The configs (absolute: Hydra reads a relative config_path as a package when ``main`` is
@@ -99,7 +99,22 @@ def report(opts: ReportOptions, command: str = "python -m home_lab.report") -> R
         print(packed.summary())
         if packed.conflicts:
             raise SystemExit(1)
+        if packed.copied or packed.kept:  # again, each run read where a clone has it
+            result = build_report(
+                [], Path(opts.out), opts.qualitative, report_cmd=command,
+                records=_as_packed(result, packed_dir),
+                drawn=next((f for f in result.figures if f.name == "qualitative"), None),
+            )  # fmt: skip
+            print(f"rewrote {result.readme} from the runs packed in {packed_dir}")
     return result
+
+
+def _as_packed(first: Report, packed_dir: Path) -> list[RunRecord]:
+    """The runs of ``packed_dir``, and those of ``first`` that were not packed (unfinished,
+    failed: the report says so)."""
+    inside = packed_dir.resolve()
+    left = [r for r in first.records if not r.ok and inside not in r.path.resolve().parents]
+    return collect_runs([packed_dir]) + left
 
 
 @hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="report")

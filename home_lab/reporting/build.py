@@ -59,6 +59,8 @@ def build_report(
     scenes: Sequence[int] = (0, 1, 2),
     report_cmd: str = "python -m home_lab.report",
     qualitative_scene: Path | None = None,
+    records: Sequence[RunRecord] | None = None,
+    drawn: figs.Figure | None = None,
 ) -> Report:
     """Collect the runs under ``roots`` and write every table, figure and the README to ``out``.
 
@@ -70,9 +72,12 @@ def build_report(
         report_cmd: the command recorded in the README.
         qualitative_scene: an Argoverse 2 scenario folder drawn beside those scenes (e.g. the
             real sample scene ``tests/fixtures/av2_sample/<id>`` of a checkout); None: none.
+        records: the runs, already collected (``roots`` then unused).
+        drawn: the qualitative panels drawn before (by an earlier pass that had the
+            checkpoints), kept instead of drawing them.
     """
     out.mkdir(parents=True, exist_ok=True)
-    records = collect_runs(list(roots))
+    records = collect_runs(list(roots)) if records is None else list(records)
     version = code_version()
     tables = {t.spec.name: t for t in write_tables(records, out, version)}
     markdown = {name: render_markdown(t) for name, t in tables.items()}
@@ -85,7 +90,9 @@ def build_report(
         curves.learning_figure(paper, out),
         curves.data_scaling_figure(paper, out),
     ]
-    if with_qualitative:
+    if drawn is not None:
+        figures.append(drawn)
+    elif with_qualitative:
         figures.append(qualitative(paper, out, scenes, qualitative_scene))
     text = render_readme(tables, markdown, figures, records, report_cmd, version, out)
     readme = out / "README.md"

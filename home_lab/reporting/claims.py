@@ -56,6 +56,25 @@ def _scenes(records: Sequence[RunRecord]) -> int:
     )
 
 
+#: Beyond this factor on the scenes x seeds a margin is taken as nil, not as undecided.
+MAX_SCALE = 100.0
+
+
+def _factor(margin: float, se: float) -> float:
+    return (2 * se / abs(margin)) ** 2 if margin else float("inf")
+
+
+def scale_to_decide(margin: float, se: float) -> str:
+    """How much more data decides ``margin`` if it stays this size: the SE over seeds is
+    ``mean(scene variances) + spread / seeds`` (:func:`~home_lab.reporting.cells.seeds_se`),
+    so k times the test scenes and the seeds divide it by sqrt(k); two SE fall below
+    ``|margin|`` at ``k = (2 se / margin)^2``."""
+    k = _factor(margin, se)
+    if k > MAX_SCALE:
+        return f"over {MAX_SCALE:g}x the scenes x seeds to decide a margin this small: nil here"
+    return f"about {k:.1f}x the scenes x seeds would decide a margin this size"
+
+
 def decide(comparisons: Sequence[Comparison], n_scenes: int) -> str:
     """``holds`` when every margin is beyond two SE in the claim's direction, ``does not hold``
     when one is beyond two SE against it, otherwise undecided at this scale (with the scale
@@ -67,7 +86,11 @@ def decide(comparisons: Sequence[Comparison], n_scenes: int) -> str:
     if any(c.margin < -2 * c.se for c in known):  # type: ignore[operator]
         return f"**does not hold** beyond noise ({detail})"
     hint = ""
-    if n_scenes and n_scenes < MEDIUM_SCENES:
+    within = [(c, c.se) for c in known if c.se is not None and abs(c.margin) <= 2 * c.se]
+    if within and n_scenes >= MEDIUM_SCENES:  # the one that needs the most data
+        worst, se = max(within, key=lambda cs: _factor(cs[0].margin, cs[1]))
+        hint = f"; {worst.name}: {scale_to_decide(worst.margin, se)}"
+    elif n_scenes and n_scenes < MEDIUM_SCENES:
         shrink = (n_scenes / MEDIUM_SCENES) ** 0.5
         hint = (
             f"; {MEDIUM_SCENES} scenes shrink 2 SE by {1 / shrink:.1f}x: "

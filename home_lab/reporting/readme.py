@@ -20,7 +20,7 @@ from home_lab.reporting.cells import (
     seeds_se,
     sources,
 )
-from home_lab.reporting.claims import expectations, pct
+from home_lab.reporting.claims import expectations, pct, scale_to_decide
 from home_lab.reporting.collect import RunRecord
 from home_lab.reporting.curves import learning_lines, scaling_lines
 from home_lab.reporting.figures import Figure
@@ -116,7 +116,7 @@ def _goal_verdict(excess: float, se: float) -> str:
         return "met beyond noise"
     if excess - 2 * se > 0:
         return "missed beyond noise"
-    return "within noise of the goal: undecided"
+    return f"within noise of the goal: undecided ({scale_to_decide(excess, se)})"
 
 
 def gap_lines(

@@ -59,3 +59,16 @@ def test_goal_se_pairs_the_model_with_the_oracle_on_the_same_scenes() -> None:
     two = goal_se([(model, paired), (model2, paired)], "minFDE_6", 1.5)
     assert two == pytest.approx(np.sqrt(se(m - 1.5 * o) ** 2 + 0.1**2 / 2 / 2))
     assert goal_se([({"minFDE_6": 1.0}, paired)], "minFDE_6", 1.5) is None
+
+
+@pytest.mark.parametrize(
+    ("margin", "se", "words"),
+    [(0.033, 0.021, "about 1.6x the scenes x seeds"), (0.001, 0.02, "over 100x"),
+     (0.0, 0.02, "over 100x")],
+)  # fmt: skip
+def test_an_undecided_goal_says_what_scale_decides_it(margin: float, se: float, words: str) -> None:
+    """(2 SE / margin)^2 more scenes x seeds bring 2 SE to the margin: 2 x 0.021 / 0.033 -> 1.62."""
+    model = {"MR_1": 0.50, "MR_6": 0.03, "minFDE_6": 1.5 * 0.65 + margin}
+    oracle = {"MR_1": 0.35, "MR_6": 0.01, "minFDE_6": 0.65}
+    (line,) = gap_lines(model, oracle, {}, {"minFDE_6": se})
+    assert f"within noise of the goal: undecided ({words}" in line

@@ -115,13 +115,16 @@ def test_the_diagnostics_give_the_mean_its_noise_over_seeds_and_each_seed(readme
     excess = np.mean(FDE6) - 1.5 * ORACLE["minFDE_6"]  # 1.00 - 0.975 = +0.025 m
     assert abs(gap - 15) < 2 * 100 * se1  # +18.0 points: the seeds' spread leaves it open
     assert abs(excess) < 2 * se6
+    k1, k6 = (2 * se1 / (gap / 100 - 0.15)) ** 2, (2 * se6 / excess) ** 2  # scale to decide
     assert (
         f"({gap:+.1f} points, 2 SE {200 * se1:.1f}; goal within 15: within noise of the goal: "
-        f"undecided), minFDE_6 {np.mean(FDE6):.2f} m"
+        f"undecided (about {k1:.1f}x the scenes x seeds would decide a margin this size)), "
+        f"minFDE_6 {np.mean(FDE6):.2f} m"
     ) in text
     assert (
         f"({ratio:.2f}x; goal within 1.5x: model - 1.5 x oracle = {excess:+.3f} m, 2 SE "
-        f"{2 * se6:.3f}, within noise of the goal: undecided)"
+        f"{2 * se6:.3f}, within noise of the goal: undecided (about {k6:.1f}x the scenes x "
+        "seeds would decide a margin this size))"
     ) in text
     each = "; ".join(
         f"seed {s}: MR_1 {100 * MR1[s]:.1f}%, MR_6 {100 * MR6[s]:.1f}%, minFDE_6 {FDE6[s]:.2f} m"

@@ -279,6 +279,22 @@ def test_claims_are_decided_beyond_two_standard_errors(
         assert "200 scenes" in text and "SCALE=medium" in text
 
 
+def test_an_undecided_claim_at_medium_scale_says_what_scale_decides_it() -> None:
+    """The comparison that needs the most data names the factor: (2 x 0.005 / 0.009)^2 = 1.23."""
+    from home_lab.reporting.claims import Comparison, decide
+
+    comps = [Comparison("vs NMS", 0.030, 0.005), Comparison("vs KMeans", 0.009, 0.005),
+             Comparison("vs FDE", 0.011, 0.003)]  # fmt: skip
+    text = decide(comps, 2000)
+    assert text.startswith("**undecided at this scale** (2000 scenes, within noise")
+    assert text.endswith(
+        "; vs KMeans: about 1.2x the scenes x seeds would decide a margin this size)"
+    )
+    assert "SCALE=medium" not in text  # medium is the scale already
+    nil = decide([Comparison("vs KMeans", 0.0004, 0.005)], 2000)
+    assert "vs KMeans: over 100x the scenes x seeds to decide a margin this small" in nil
+
+
 @pytest.mark.parametrize(
     ("preset", "expected"),
     [
