@@ -222,7 +222,7 @@ def test_reproduce_runs_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture
     cv_eval = tmp_path / "work" / "evaluate" / "constant_velocity" / "metrics.json"
     cv_test = json.loads(cv_eval.read_text())
     assert cv_test["split"] == "test" and cv_test["train_run"].endswith("constant_velocity")
-    assert f"constant velocity (`{tmp_path / 'work' / 'constant_velocity'}`, test)" in text
+    assert f"constant velocity (`{tmp_path / 'work' / 'constant_velocity'}`; test)" in text
     # resume=true: the same command again keeps every run and evaluation, rebuilds the report
     outputs = sorted((tmp_path / "work").rglob("metrics.json"))
     stamps = {p: p.stat().st_mtime_ns for p in outputs}

@@ -66,16 +66,19 @@ def oracle_section(records: Sequence[RunRecord]) -> list[str]:
                 for g in ("samplers", *refs)]  # fmt: skip
         cells = [" / ".join(format_value(k, row.get(k)) for row in rows) for k in ORACLE_KEYS]
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    baselines: dict[tuple[str, ...], list[str]] = {}  # one row for equal numbers (one world)
     for cv in pick_runs(records, "constant_velocity", ()):
         base, _ = run_metrics(cv, "constant_velocity")  # its evaluation, else its val metrics
         if base:
             src = next((e for e in evaluations([cv]) if "constant_velocity" in
                         (e.metrics.get("samplers") or {})), None)  # fmt: skip
             split = src.metrics.get("split", "?") if src is not None else "val"
-            cells = [format_value(k, base.get(k)) for k in ORACLE_KEYS]
-            lines.append(
-                f"| constant velocity (`{cv.label()}`, {split}) | " + " | ".join(cells) + " |"
-            )
+            cells = tuple(format_value(k, base.get(k)) for k in ORACLE_KEYS)
+            baselines.setdefault((split, *cells), []).append(f"`{cv.label()}`")
+    for (split, *cells), labels in baselines.items():
+        lines.append(
+            f"| constant velocity ({', '.join(labels)}; {split}) | " + " | ".join(cells) + " |"
+        )
     nll = mean_block([e.metrics for e in evs], ("nll",)).get("nll")
     if nll is not None:
         lines += ["", f"Endpoint NLL under the model's heatmap: {nll:.3f} nats."]

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -72,3 +75,26 @@ def test_an_undecided_goal_says_what_scale_decides_it(margin: float, se: float, 
     oracle = {"MR_1": 0.35, "MR_6": 0.01, "minFDE_6": 0.65}
     (line,) = gap_lines(model, oracle, {}, {"minFDE_6": se})
     assert f"within noise of the goal: undecided ({words}" in line
+
+
+def test_constant_velocity_is_one_row_per_distinct_result(tmp_path: Path) -> None:
+    """Every piece of a reproduction trains constant velocity on the same world: equal numbers
+    make one row naming each run, other numbers (another world) a row of their own."""
+    from report_runs import write_eval_run, write_train_run
+
+    from home_lab.reporting.collect import collect_runs
+    from home_lab.reporting.readme import oracle_section
+
+    rng = np.random.default_rng(0)
+    heat = write_train_run(tmp_path / "h0", "heatmap", "table2_output", 0, {"MR_6": 0.1})
+    write_eval_run(tmp_path / "eval", heat, "heatmap", 0, rng)
+    same = {"MR_1": 0.859, "minFDE_1": 5.85, "MR_6": 0.859, "minFDE_6": 5.85}
+    for name, val in (("a", same), ("b", same), ("c", {**same, "MR_1": 0.5})):
+        run = write_train_run(tmp_path / name / "constant_velocity", "heatmap", None, 0, val)
+        metrics = json.loads((run / "metrics.json").read_text())
+        (run / "metrics.json").write_text(json.dumps({**metrics, "model": "constant_velocity"}))
+    rows = [r for r in oracle_section(collect_runs([tmp_path])) if "constant velocity" in r]
+    a, b, c = (f"`{tmp_path / n / 'constant_velocity'}`" for n in "abc")
+    assert len(rows) == 2
+    assert rows[0].startswith(f"| constant velocity ({a}, {b}; val) |")
+    assert rows[1].startswith(f"| constant velocity ({c}; val) |")
