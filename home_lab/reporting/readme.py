@@ -73,11 +73,11 @@ def oracle_section(records: Sequence[RunRecord]) -> list[str]:
             src = next((e for e in evaluations([cv]) if "constant_velocity" in
                         (e.metrics.get("samplers") or {})), None)  # fmt: skip
             split = src.metrics.get("split", "?") if src is not None else "val"
-            cells = tuple(format_value(k, base.get(k)) for k in ORACLE_KEYS)
-            baselines.setdefault((split, *cells), []).append(f"`{cv.label()}`")
-    for (split, *cells), labels in baselines.items():
+            values = tuple(format_value(k, base.get(k)) for k in ORACLE_KEYS)
+            baselines.setdefault((split, *values), []).append(f"`{cv.label()}`")
+    for (split, *values), labels in baselines.items():
         lines.append(
-            f"| constant velocity ({', '.join(labels)}; {split}) | " + " | ".join(cells) + " |"
+            f"| constant velocity ({', '.join(labels)}; {split}) | " + " | ".join(values) + " |"
         )
     nll = mean_block([e.metrics for e in evs], ("nll",)).get("nll")
     if nll is not None:
