@@ -75,9 +75,9 @@ def oracle_section(records: Sequence[RunRecord]) -> list[str]:
             split = src.metrics.get("split", "?") if src is not None else "val"
             values = tuple(format_value(k, base.get(k)) for k in ORACLE_KEYS)
             baselines.setdefault((split, *values), []).append(f"`{cv.label()}`")
-    for (split, *values), labels in baselines.items():
+    for key, names in baselines.items():
         lines.append(
-            f"| constant velocity ({', '.join(labels)}; {split}) | " + " | ".join(values) + " |"
+            f"| constant velocity ({', '.join(names)}; {key[0]}) | " + " | ".join(key[1:]) + " |"
         )
     nll = mean_block([e.metrics for e in evs], ("nll",)).get("nll")
     if nll is not None:
