@@ -1,0 +1,5 @@
+- ckpt_path=/work/main/multirun/reproduce/medium8-heatmap2/table2_output/0/checkpoints/epoch07-mr60.0290.ckpt
+- split=val
+- sampler=all
+- sampler.kmeans_power=fit
+- completion_ckpt=/work/main/multirun/reproduce/medium8-heatmap2/completion/checkpoints/best.ckpt

@@ -1,0 +1,5 @@
+- experiment=completion
+- callbacks.checkpoint.filename=best
+- preset=medium
+- data=synth
+- trainer.precision=32-true
