@@ -14,7 +14,7 @@ from pathlib import Path
 from home_lab.io import write_text
 from home_lab.reporting import curves
 from home_lab.reporting import figures as figs
-from home_lab.reporting.cells import paper_records, pick_runs
+from home_lab.reporting.cells import paper_records, pick_runs, units
 from home_lab.reporting.collect import RunRecord, collect_runs
 from home_lab.reporting.readme import render_readme
 from home_lab.reporting.tables import HEATMAP_SWEEPS, TableResult, render_markdown, write_tables
@@ -38,8 +38,18 @@ def qualitative(
     validation ``scenes``, and the Argoverse 2 scenario folder ``scene`` when given)."""
     from home_lab.reporting.qualitative import qualitative_figure
 
-    runs = [r for r in pick_runs(records, "heatmap", HEATMAP_SWEEPS) if r.kind == "train"]
-    runs = [r for r in runs if r.ok and any((r.path / "checkpoints").glob("*.ckpt"))]
+    picked = [r for r in pick_runs(records, "heatmap", HEATMAP_SWEEPS) if r.kind == "train"]
+    # A packed copy read beside its original (a piece's report redone from its work folder):
+    # the newest-folder rule picks the copy, which has no checkpoints; the original is the same
+    # job (its sweep, seed and recorded start), so the panels are drawn from its checkpoint.
+    jobs = {(r.sweep, r.seed, r.started) for r in picked if r.started}
+    chosen = {r.path for r in picked}
+    originals = [
+        r for r in units(records)
+        if r.kind == "train" and r.model == "heatmap" and r.path not in chosen
+        and (r.sweep, r.seed, r.started) in jobs
+    ]  # fmt: skip
+    runs = [r for r in picked + originals if r.ok and any((r.path / "checkpoints").glob("*.ckpt"))]
     if not runs:  # (packed runs have no checkpoints: a piece without Table II's heatmap)
         why = "no heatmap training run with a checkpoint"
         if (out / "fig_qualitative.png").is_file():  # kept, but not vouched for by this report
