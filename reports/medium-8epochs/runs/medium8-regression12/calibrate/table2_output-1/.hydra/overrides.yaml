@@ -1,0 +1,4 @@
+- ckpt_path=/work/main/multirun/reproduce/medium8-regression12/table2_output/1/checkpoints/epoch07-mr60.1185.ckpt
+- split=val
+- sampler=all
+- sampler.kmeans_power=fit

@@ -1,0 +1,6 @@
+- seed=1
+- head=regression
+- +sweep=table2_output
+- preset=medium
+- data=synth
+- trainer.precision=32-true

@@ -1,0 +1,6 @@
+- seed=2
+- head=regression
+- +sweep=table2_output
+- preset=medium
+- data=synth
+- trainer.precision=32-true
