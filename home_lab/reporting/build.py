@@ -14,7 +14,7 @@ from pathlib import Path
 from home_lab.io import write_text
 from home_lab.reporting import curves
 from home_lab.reporting import figures as figs
-from home_lab.reporting.cells import paper_records, pick_runs, units
+from home_lab.reporting.cells import paper_records, pick_runs
 from home_lab.reporting.collect import RunRecord, collect_runs
 from home_lab.reporting.readme import render_readme
 from home_lab.reporting.tables import HEATMAP_SWEEPS, TableResult, render_markdown, write_tables
@@ -45,7 +45,7 @@ def qualitative(
     jobs = {(r.sweep, r.seed, r.started) for r in picked if r.started}
     chosen = {r.path for r in picked}
     originals = [
-        r for r in units(records)
+        r for r in records
         if r.kind == "train" and r.model == "heatmap" and r.path not in chosen
         and (r.sweep, r.seed, r.started) in jobs
     ]  # fmt: skip
