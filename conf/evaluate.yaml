@@ -5,6 +5,7 @@
 #   python -m home_lab.evaluate ckpt_path=... split=test submission.format=argoverse1
 #   python -m home_lab.evaluate ckpt_path=RUN split=val sampler.kmeans_power=fit hydra.run.dir=VAL
 #   python -m home_lab.evaluate ckpt_path=RUN split=test sampler.kmeans_power=fit calibration_from=VAL
+#   python -m home_lab.evaluate ckpt_path=RUN split=test test_scenes=8000   # a larger test split
 # It composes the training config (same groups: data=, raster=, model=, head=, preset=, ...);
 # the training run's config.yaml next to the checkpoint, when present, supplies the data,
 # raster and model sections (train_config: auto), except those set on the command line. Writes <run dir>/metrics.json (and calibration.png, predictions.npz,
@@ -22,6 +23,9 @@ completion_ckpt: null         # an experiment=completion checkpoint or run folde
 completion_fallback: constant_acceleration   # or linear (see home_lab.evaluation.completion)
 completion_pin_endpoint: true # the MLP's last position := the sampled endpoint (FDE/MR = the sampler's)
 split: val                    # train | val | test
+test_scenes: null             # N (split=test, a synthetic world): the world's first N test scenes, from a
+                              # test-only world of the same options at <data.root>-test<N> (generated
+                              # on first use; its first n_test are the training world's test split)
 device: auto                  # auto (cuda if available) | cpu | cuda
 limit_batches: null           # evaluate only the first N batches
 oracle: auto                  # auto: the synthetic world's <split folder>/oracle.h5 (val, test) | null | a path

@@ -5,6 +5,7 @@
 #   python sweeps/reproduce.py only=[table2_output] seeds=[0,1,2] launcher=joblib
 #   python sweeps/reproduce.py dry_run=true                         # print the commands
 #   python sweeps/reproduce.py scale=medium resume=true             # go on where it stopped
+#   python sweeps/reproduce.py scale=medium train=false test_scenes=8000   # re-score on 8,000 test scenes
 scale: demo                 # the preset: demo | medium | paper
 dataset: synth              # synth | synth_av2 | argoverse1 | argoverse2 (the data group)
 root: null                  # the data set's folder (required for Argoverse)
@@ -15,6 +16,11 @@ launcher: basic             # basic | joblib | submitit (needs the slurm extra)
 work: null                  # output folder of every run (null: multirun/reproduce/<scale>-<dataset>)
 out: null                   # report folder (null: reports/ at demo scale, reports/<scale> else)
 qualitative_scene: tests/fixtures/av2_sample/0a1e6f0a-1817-4a98-b02e-db8c9327d151  # the real AV2 panel (null: none)
+train: true                 # false: run no training step; score the finished jobs and report
+                            # (a finished piece re-scored; its runs' files stay as they are)
+test_scenes: null           # N: score the synthetic world's first N test scenes (not the preset's
+                            # n_test) into <work>/evaluate-test<N>; with train=false, a finished piece
+                            # re-scored on a larger test split (the report reads the most scenes)
 completion: true            # train the completion model (false: the evaluator's fallback)
 dry_run: false              # print the commands only
 resume: false               # true: keep finished runs and evaluations, continue stopped runs

@@ -8,6 +8,7 @@ A Hydra app like every entry point (options in ``conf/reproduce.yaml``)::
         'train_overrides=["trainer=gpu"]'
     python sweeps/reproduce.py only=[table2_output] seeds=[0,1,2] launcher=joblib
     python sweeps/reproduce.py scale=medium resume=true          # go on where it stopped
+    python sweeps/reproduce.py scale=medium train=false test_scenes=8000   # re-score, larger test
 
 Steps (each an ordinary HOME-lab command, run as a subprocess; a failing step is logged and
 the others go on, the report then marks its cells missing and says why):
@@ -30,7 +31,10 @@ the others go on, the report then marks its cells missing and says why):
    scored on test, after an evaluation on val that fits the probability calibration and
    chooses KMeans' heatmap power (``sampler.kmeans_power=fit``), both applied on test
    (``calibration_from``); on Argoverse the paper's last checkpoint scored on val, KMeans at
-   the paper's power 1;
+   the paper's power 1. ``test_scenes=N`` scores the first N test scenes of the synthetic
+   world instead of its ``n_test`` (``home_lab.evaluate test_scenes=N``), into
+   ``<work>/evaluate-test<N>``: with ``train=false``, a finished piece's models re-scored on
+   a larger test split (the report reads the evaluation with the most scenes);
 4. ``python -m home_lab.report runs=<sweep dir> out=<out>`` (``reports/`` at demo scale,
    ``reports/<scale>`` otherwise: :func:`report_dir`); with ``pack=true``,
    ``runs=[<out>/runs,<work>] ... pack=true``: the report of this piece and of the earlier
@@ -47,6 +51,13 @@ calibration were written (:func:`evaluated`); the report is always rebuilt. The 
 sweep that an earlier piece finished are evaluated before the sweep trains the rest, so a
 reproduction run in pieces has test-split numbers of its finished models long before its
 last job ends.
+
+``train=false`` runs no training step: each sweep's jobs that finished before are scored (an
+evaluation already made with the same arguments after its inputs is kept, as with
+``resume=true``) and the report is rebuilt, leaving every training run's files as they were
+(a resumed sweep would rewrite its jobs' status files, which a packed copy must match). A
+finished piece re-scored on 8,000 test scenes: its own command with ``train=false
+test_scenes=8000``.
 
 ``pack=true`` is for a reproduction run in pieces on machines that keep nothing between them
 (a seed at a time, each piece in its own ``work`` folder): what the report reads of each
@@ -188,6 +199,27 @@ def trained_jobs(sweep_dir: Path) -> list[Path]:
     return jobs
 
 
+def scored_dir(a: DictConfig) -> str:
+    """The folder of the scored evaluations under ``work``: ``evaluate``, or
+    ``evaluate-test<N>`` with ``test_scenes=N`` (beside the evaluations of the world's own
+    test split: a packed run is never replaced, and the report reads the larger split)."""
+    return "evaluate" if a.test_scenes is None else f"evaluate-test{a.test_scenes}"
+
+
+def keeps(a: DictConfig) -> bool:
+    """Whether an :func:`evaluated` evaluation is kept: ``resume=true`` or ``train=false``."""
+    return bool(a.resume or not a.train)
+
+
+def test_scenes(a: DictConfig, split: str) -> list[str]:
+    """The evaluation override of ``test_scenes`` for a scored ``split``."""
+    if a.test_scenes is None:
+        return []
+    if split != "test":
+        raise SystemExit(f"test_scenes={a.test_scenes}: this data set is scored on {split}")
+    return [f"test_scenes={a.test_scenes}"]
+
+
 def evaluate_jobs(
     jobs: list[Path],
     sweep: str,
@@ -208,11 +240,12 @@ def evaluate_jobs(
             cal_dir, fit = work / "calibrate" / name, "sampler.kmeans_power=fit"
             if step(f"calibrate-{name}", ["home_lab.evaluate", ckpt, "split=val", "sampler=all",
                     fit, f"hydra.run.dir={cal_dir}", *completion],
-                    logs, a.dry_run, a.resume) and _has_calibration_fit(cal_dir):  # fmt: skip
+                    logs, a.dry_run, keeps(a)) and _has_calibration_fit(cal_dir):  # fmt: skip
                 calibrated = [fit, f"calibration_from={cal_dir}"]  # (K = 1: nothing to fit)
-        good &= step(f"evaluate-{name}", ["home_lab.evaluate", ckpt, f"split={split}",
-                     "sampler=all", f"hydra.run.dir={work / 'evaluate' / name}",
-                     *calibrated, *completion], logs, a.dry_run, a.resume)  # fmt: skip
+        good &= step(f"{scored_dir(a)}-{name}", ["home_lab.evaluate", ckpt, f"split={split}",
+                     "sampler=all", f"hydra.run.dir={work / scored_dir(a) / name}",
+                     *calibrated, *completion, *test_scenes(a, split)],
+                     logs, a.dry_run, keeps(a))  # fmt: skip
     return good
 
 
@@ -225,6 +258,8 @@ def main(a: DictConfig) -> None:
         raise SystemExit(f"dataset: expected one of {sorted(PROTOCOL)}, got {a.dataset!r}")
     if a.launcher not in LAUNCHERS:
         raise SystemExit(f"launcher: expected one of {sorted(LAUNCHERS)}, got {a.launcher!r}")
+    if a.test_scenes is not None and a.dataset not in SYNTHETIC:
+        raise SystemExit(f"test_scenes: a synthetic world's option ({SYNTHETIC}), not {a.dataset}")
     sweeps = [str(s) for s in a.only]
     unknown = sorted(set(sweeps) - set(SWEEPS))
     if unknown:
@@ -237,6 +272,17 @@ def main(a: DictConfig) -> None:
     logs = work / "logs"
     ok = True
     baselines: dict[str, list[str]] = {}  # data set -> its completion_ckpt override
+
+    def train_step(name: str, args: list[str], run_dir: Path) -> bool:
+        """A training step (:func:`step`); with ``train=false`` not run: True where
+        ``run_dir`` finished training before (its metrics.json)."""
+        if a.train:
+            return step(name, args, logs, a.dry_run, a.resume)
+        done = a.dry_run or (run_dir / "metrics.json").is_file()
+        print(f"  [{name}] not run (train=false): " + ("trained before" if done else
+              f"FAILED: {run_dir} has no metrics.json (train it first)"), flush=True)  # fmt: skip
+        return done
+
     scored_data = {sweep_data(s, a.dataset) for s in sweeps if s not in TRAINING_ONLY}
 
     def trained_baselines(data: str, base: list[str]) -> list[str]:
@@ -250,19 +296,19 @@ def main(a: DictConfig) -> None:
             run_dir = work / f"completion{tag}"
             args = ["home_lab.train", "experiment=completion", f"hydra.run.dir={run_dir}",
                     "callbacks.checkpoint.filename=best", *base]  # fmt: skip
-            if step(f"completion{tag}", args, logs, a.dry_run, a.resume):
+            if train_step(f"completion{tag}", args, run_dir):
                 ckpt = (run_dir / "checkpoints" / "best.ckpt") if not a.dry_run else run_dir
                 completion = [f"completion_ckpt={ckpt}"]
             ok = False if not completion else ok
         cv_dir = work / f"constant_velocity{tag}"
         cv = ["home_lab.train", "model=constant_velocity", f"hydra.run.dir={cv_dir}", *base]
-        if step(f"constant_velocity{tag}", cv, logs, a.dry_run, a.resume):  # the figures' baseline
+        if train_step(f"constant_velocity{tag}", cv, cv_dir):  # the figures' baseline
             # scored on the protocol's split too, like the models beside it in the tables
-            ok &= step(f"evaluate-constant_velocity{tag}", ["home_lab.evaluate",
-                       f"ckpt_path={cv_dir}",
-                       f"split={PROTOCOL[data][0]}", "sampler=mr",
-                       f"hydra.run.dir={work / 'evaluate' / f'constant_velocity{tag}'}"],
-                       logs, a.dry_run, a.resume)  # fmt: skip
+            split = PROTOCOL[data][0]
+            ok &= step(f"{scored_dir(a)}-constant_velocity{tag}", ["home_lab.evaluate",
+                       f"ckpt_path={cv_dir}", f"split={split}", "sampler=mr",
+                       f"hydra.run.dir={work / scored_dir(a) / f'constant_velocity{tag}'}",
+                       *test_scenes(a, split)], logs, a.dry_run, keeps(a))  # fmt: skip
         else:
             ok = False
         baselines[data] = completion
@@ -279,11 +325,15 @@ def main(a: DictConfig) -> None:
         sweep_dir = work / sweep
         protocol = (sweep, PROTOCOL[data], work, completion)
         scored = sweep not in TRAINING_ONLY
-        if scored and a.resume and not a.dry_run:  # jobs an earlier piece finished: scored
-            ok &= evaluate_jobs(trained_jobs(sweep_dir), *protocol, a)  # before the rest trains
-        ok &= step(sweep, ["home_lab.train", "-m", f"+sweep={sweep}", f"seed={seeds}",
-                           f"hydra.sweep.dir={sweep_dir}", *LAUNCHERS[a.launcher], *base,
-                           *map(str, a.sweep_overrides)], logs, a.dry_run, a.resume)  # fmt: skip
+        if scored and a.resume and a.train and not a.dry_run:  # jobs an earlier piece finished:
+            ok &= evaluate_jobs(trained_jobs(sweep_dir), *protocol, a)  # scored before the rest
+        args = ["home_lab.train", "-m", f"+sweep={sweep}", f"seed={seeds}",
+                f"hydra.sweep.dir={sweep_dir}", *LAUNCHERS[a.launcher], *base,
+                *map(str, a.sweep_overrides)]  # fmt: skip
+        if a.train:
+            ok &= step(sweep, args, logs, a.dry_run, a.resume)
+        else:
+            print(f"  [{sweep}] not run (train=false): python -m {' '.join(args)}", flush=True)
         jobs = trained_jobs(sweep_dir) if scored and not a.dry_run else []
         ok &= evaluate_jobs(jobs, *protocol, a)  # (resume=true: those scored above are kept)
     runs = work.relative_to(REPO) if work.is_relative_to(REPO) else work  # as the report says

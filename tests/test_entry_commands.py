@@ -258,6 +258,27 @@ def test_reproduce_runs_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture
     assert [n for n in kept if "table2_output" in n] == scored  # scored before it, not again
     for job in "012":
         assert (tmp_path / "work" / "evaluate" / f"table2_output-{job}" / "metrics.json").is_file()
+    # train=false test_scenes=12 (debug=fast's world has 8): the finished piece re-scored on a
+    # larger test split of the same world, beside its evaluations; no file of a training run
+    # (status, Hydra's record: what a packed copy must match) nor a val calibration changes
+    outputs = sorted(p for p in (tmp_path / "work").rglob("*") if p.is_file() and p.parent != logs)
+    stamps = {p: p.stat().st_mtime_ns for p in outputs}
+    capsys.readouterr()
+    run_entry_point(_reproduce_main(), "reproduce.py", [*args, "train=false", "test_scenes=12"])  # type: ignore[arg-type]
+    assert {p: p.stat().st_mtime_ns for p in outputs} == stamps
+    out = capsys.readouterr().out
+    assert "[table2_output] not run (train=false)" in out and "[completion] not run" in out
+    larger = tmp_path / "work" / "evaluate-test12"
+    found = {p.parent.name: json.loads(p.read_text()) for p in larger.glob("*/metrics.json")}
+    assert sorted(found) == ["constant_velocity", *(f"table2_output-{j}" for j in "012")]
+    assert {m["num_labelled"] for m in found.values()} == {12}
+    assert {m["split"] for m in found.values()} == {"test"}
+    heat = next(m for m in found.values() if m["model"] == "heatmap")
+    assert heat["calibration_from"] == str(tmp_path / "work" / "calibrate" / "table2_output-0")
+    assert json.loads((Path(f"{world}-test12") / "world.json").read_text())["n_test"] == 12
+    text = (tmp_path / "reports" / "README.md").read_text()
+    assert "evaluate-test12/table2_output-0/metrics.json" in text  # the tables read these
+    assert "evaluate/table2_output-0/metrics.json" not in text
 
 
 SYNTH = documented_commands("home_lab.synth", DOCS + CONFIGS)

@@ -26,6 +26,7 @@ from home_lab.evaluation.kmeans_fit import (
 from home_lab.evaluation.oracle import OracleForecaster
 from home_lab.evaluation.runner import EvalResult, Evaluator
 from home_lab.evaluation.setup import (
+    extend_test_split,
     load_completion,
     load_module,
     merge_train_config,
@@ -215,6 +216,7 @@ def evaluate(cfg: DictConfig, overrides: list[str]) -> dict[str, Any]:
     if cfg.completion_ckpt is not None:
         cfg.completion_ckpt = str(resolve_checkpoint(cfg.completion_ckpt, "completion_ckpt"))
     train_run = _train_config(cfg, overrides)
+    extend_test_split(cfg)  # test_scenes=N: a larger test split of the same world
     run_dir = Path(cfg.run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     module = load_module(cfg, Path(cfg.ckpt_path))
@@ -268,6 +270,14 @@ def evaluate(cfg: DictConfig, overrides: list[str]) -> dict[str, Any]:
     return out
 
 
+def _model_seed(train_run: Path | None) -> int | None:
+    """The seed the checkpoint was trained with: its training run's ``config.yaml``."""
+    if train_run is None:
+        return None
+    seed = OmegaConf.select(OmegaConf.load(train_run / "config.yaml"), "seed")
+    return seed if isinstance(seed, int) else None
+
+
 def metrics_json(
     cfg: DictConfig,
     overrides: list[str],
@@ -295,7 +305,8 @@ def metrics_json(
         "split": str(cfg.split),
         "num_samples": result.num_samples,
         "num_labelled": result.num_labelled,
-        "seed": int(cfg.seed),
+        "seed": int(cfg.seed),  # the evaluator's
+        "model_seed": _model_seed(train_run),  # the training run's (null: no config.yaml)
         "git": code_version(),
         "overrides": list(overrides),
         "completion": completion.name,

@@ -120,10 +120,15 @@ def sampler_order(label: str) -> tuple[int, str]:
 
 def evaluations(runs: Sequence[RunRecord]) -> list[RunRecord]:
     """The finished evaluations of ``runs`` (units), the test split first (the protocol scores
-    it where it has futures), then the newest folder name first."""
+    it where it has futures), then the most scored scenes (a larger test split of the same
+    world: ``test_scenes``), then the newest folder name first."""
     found = [e for r in runs for e in ([r] if r.kind == "evaluation" else r.evaluations) if e.ok]
-    order = sorted(found, key=lambda e: (e.metrics.get("split") == "test", str(e.path)))
-    return order[::-1]
+
+    def key(e: RunRecord) -> tuple[bool, int, str]:
+        scenes = e.metrics.get("num_labelled")
+        return (e.metrics.get("split") == "test", int(scenes or 0), str(e.path))
+
+    return sorted(found, key=key, reverse=True)
 
 
 def metrics_evaluation(run: RunRecord, label: str) -> RunRecord | None:

@@ -337,6 +337,8 @@ def read_run(run: Path) -> RunRecord:
             rec.train_run = Path(str(metrics["checkpoint"])).parent.parent
     if isinstance(metrics.get("seed"), int):
         rec.seed = int(metrics["seed"])
+    if isinstance(metrics.get("model_seed"), int):  # an evaluation: its model's (else above,
+        rec.seed = int(metrics["model_seed"])  # the evaluator's; its training run's if found)
     rec.overrides = [str(o) for o in metrics.get("overrides", [])] or rec.overrides
     recorded = metrics.get("rules")
     rec.rules = str(recorded) if isinstance(recorded, str) else rules_name(rec.data)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -13,9 +14,10 @@ import numpy as np
 import pandas as pd
 import pytest
 from hydra import compose, initialize_config_dir
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 from home_lab.evaluation.pipeline import evaluate
+from home_lab.reporting.collect import read_run
 from home_lab.train import train
 
 CONF = Path(__file__).parents[2] / "conf"
@@ -212,3 +214,50 @@ def test_constant_velocity_and_bad_options(trained: tuple[Path, Path]) -> None:
     over = common(root, root / "bad") + ["ckpt_path=none", "model=constant_velocity", "split=dev"]
     with pytest.raises(ValueError, match="split"):
         evaluate(compose_cfg("evaluate", over), over)
+
+
+def test_test_scenes_scores_a_larger_test_split_of_the_same_world(
+    trained: tuple[Path, Path], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``test_scenes=N`` (conf/evaluate.yaml's command, through the entry point): a test-only
+    world of N scenes beside the training world, whose first n_test scenes are the training
+    world's test split: the same files, and the model's forecasts on them are the same."""
+    from home_lab.evaluate import main as evaluate_main
+
+    root, ckpt = trained
+    base = [f"ckpt_path={ckpt}", "split=test", "sampler=mr", "save_predictions=true"]
+    for name, extra in (("t3", []), ("t5", ["test_scenes=5", "seed=7"])):
+        argv = ["home_lab.evaluate", *base, *extra, f"hydra.run.dir={root / name}"]
+        monkeypatch.setattr(sys, "argv", argv)  # as `python -m home_lab.evaluate ...` runs
+        evaluate_main()
+    small = json.loads((root / "t3" / "metrics.json").read_text())
+    large = json.loads((root / "t5" / "metrics.json").read_text())
+    assert (small["num_labelled"], large["num_labelled"]) == (3, 5)
+    assert large["oracle"] is not None and large["overrides"][-2:] == ["test_scenes=5", "seed=7"]
+    # the evaluator's seed and the model's (what the report says of a run it reads alone)
+    trained_seed = OmegaConf.load(ckpt.parents[1] / "config.yaml").seed
+    assert (large["seed"], large["model_seed"]) == (7, trained_seed) and trained_seed != 7
+    assert read_run(root / "t5").seed == trained_seed
+    world = json.loads((root / "synth-test5" / "world.json").read_text())
+    trained_world = json.loads((root / "synth" / "world.json").read_text())
+    assert (world["n_train"], world["n_val"], world["n_test"]) == (0, 0, 5)
+    assert world["oracle_rollouts"] == trained_world["oracle_rollouts"]  # the training world's
+    assert world["oracle_splits"] == ["test"] and (root / "synth-test5" / "cache").is_dir()
+    own = sorted((root / "synth" / "test_obs" / "data").glob("*.csv"))
+    more = sorted((root / "synth-test5" / "test_obs" / "data").glob("*.csv"))
+    assert len(own) == 3 and len(more) == 5
+    assert [p.read_bytes() for p in own] == [p.read_bytes() for p in more if p.name in
+                                             {q.name for q in own}]  # fmt: skip
+    p3, p5 = (np.load(root / n / "predictions.npz") for n in ("t3", "t5"))
+    ids3, ids5 = list(p3["mr__seq_id"]), list(p5["mr__seq_id"])
+    assert set(ids3) < set(ids5)
+    pick = [ids5.index(s) for s in ids3]
+    np.testing.assert_allclose(p5["mr__traj"][pick], p3["mr__traj"], atol=1e-5)
+    np.testing.assert_allclose(p5["mr__future"][pick], p3["mr__future"])
+    # it sizes the test split of a generated world only
+    with pytest.raises(ValueError, match=r"test_scenes=5: it sizes the test split; got split=val"):
+        run_eval(root, "bad_split", [f"ckpt_path={ckpt}", "split=val", "test_scenes=5"])
+    blind = [f"ckpt_path={ckpt}", "split=test", f"data.root={root}/blind/synth",
+             "data.source.test_futures=false", "test_scenes=5"]  # fmt: skip
+    with pytest.raises(ValueError, match=r"test_scenes=5: data.source must be a generated"):
+        run_eval(root, "bad_world", blind)

@@ -224,3 +224,26 @@ def test_a_packed_copy_beside_its_original_draws_from_the_originals_checkpoint(
     # the packed copy alone has no checkpoint to draw from
     fig = qualitative(collect_runs([out / "runs"]), out, (0,))
     assert fig.path is None and "no heatmap training run with a checkpoint" in str(fig.note)
+
+
+def test_a_larger_test_split_is_read_before_the_worlds_own(tmp_path: Path) -> None:
+    """A finished piece re-scored with ``test_scenes`` (``<work>/evaluate-test<N>``, beside
+    its ``evaluate/``): the tables read the evaluation with the most scenes, whichever folder
+    name sorts first; a val evaluation stays behind both."""
+    from home_lab.reporting.cells import cell
+
+    rng = np.random.default_rng(3)
+    train = write_train_run(tmp_path / "work" / "table2_output" / "0", "heatmap",
+                            "table2_output", 0, VAL)  # fmt: skip
+    written = {}
+    for folder, split, scenes in (("calibrate", "val", 900), ("evaluate", "test", 40),
+                                  ("evaluate-test80", "test", 80)):  # fmt: skip
+        run = tmp_path / "work" / folder / "table2_output-0"
+        m = write_eval_run(run, train, "heatmap", 0, rng)
+        m.update(split=split, num_samples=scenes, num_labelled=scenes)
+        (run / "metrics.json").write_text(json.dumps(m))
+        written[folder] = m
+    runs = [r for r in collect_runs([tmp_path / "work"]) if r.kind == "train"]
+    value = cell(runs, "mr", "MR_6").value
+    assert value == pytest.approx(written["evaluate-test80"]["samplers"]["mr"]["MR_6"])
+    assert value != pytest.approx(written["evaluate"]["samplers"]["mr"]["MR_6"])
