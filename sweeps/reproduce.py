@@ -173,7 +173,7 @@ def step(name: str, args: list[str], logs: Path, dry_run: bool, resume: bool = F
     if dry_run:
         return True
     if resume and args[0] == "home_lab.evaluate" and evaluated(args):
-        print(f"  [{name}] kept (resume=true: evaluated after its inputs, same arguments)")
+        print(f"  [{name}] kept (evaluated after its inputs, same arguments)")
         return True
     logs.mkdir(parents=True, exist_ok=True)
     start = time.monotonic()

@@ -254,7 +254,7 @@ def test_reproduce_runs_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture
     scored = [f"{s}-table2_output-{j}" for j in "01" for s in ("calibrate", "evaluate")]
     assert [n for n in before if n.endswith(("-0", "-1", "-2"))] == scored
     assert after == [*scored, "calibrate-table2_output-2", "evaluate-table2_output-2", "report"]
-    kept = [line.strip()[1:].split("]")[0] for line in out if "kept (resume=true" in line]
+    kept = [line.strip()[1:].split("]")[0] for line in out if "] kept (evaluated after" in line]
     assert [n for n in kept if "table2_output" in n] == scored  # scored before it, not again
     for job in "012":
         assert (tmp_path / "work" / "evaluate" / f"table2_output-{job}" / "metrics.json").is_file()
@@ -268,6 +268,7 @@ def test_reproduce_runs_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture
     assert {p: p.stat().st_mtime_ns for p in outputs} == stamps
     out = capsys.readouterr().out
     assert "[table2_output] not run (train=false)" in out and "[completion] not run" in out
+    assert "[calibrate-table2_output-0] kept (evaluated after its inputs" in out
     larger = tmp_path / "work" / "evaluate-test12"
     found = {p.parent.name: json.loads(p.read_text()) for p in larger.glob("*/metrics.json")}
     assert sorted(found) == ["constant_velocity", *(f"table2_output-{j}" for j in "012")]
@@ -279,6 +280,7 @@ def test_reproduce_runs_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture
     text = (tmp_path / "reports" / "README.md").read_text()
     assert "evaluate-test12/table2_output-0/metrics.json" in text  # the tables read these
     assert "evaluate/table2_output-0/metrics.json" not in text
+    assert "Scored on: the test split (the checkpoint chosen on val) of 12 scenes." in text
 
 
 SYNTH = documented_commands("home_lab.synth", DOCS + CONFIGS)

@@ -275,9 +275,9 @@ def failures(records: Sequence[RunRecord]) -> list[str]:
 
 
 def protocol_line(result: TableResult) -> str:
-    """Which split the table's cells were scored on, and which checkpoint they took: the
-    evaluation each row's cells read (:func:`metrics_evaluation`; a val evaluation that only
-    fitted the calibration is not one of them)."""
+    """Which split the table's cells were scored on, which checkpoint they took and on how
+    many scenes: the evaluation each row's cells read (:func:`metrics_evaluation`; a val
+    evaluation that only fitted the calibration is not one of them)."""
     seen = set()
     for spec, unit in finished_runs(result):
         rec = unit if unit.kind == "evaluation" else metrics_evaluation(unit, spec.sampler)
@@ -289,7 +289,9 @@ def protocol_line(result: TableResult) -> str:
         which = "the last checkpoint" if last else "the checkpoint chosen on val"
         if unit.model == "constant_velocity":
             which = "no checkpoint: constant velocity"
-        seen.add(f"the {rec.metrics.get('split', '?')} split ({which})")
+        scenes = rec.metrics.get("num_labelled") or rec.metrics.get("num_samples")
+        of = f" of {int(scenes):,} scenes" if scenes else ""  # (test_scenes: more than n_test)
+        seen.add(f"the {rec.metrics.get('split', '?')} split ({which}){of}")
     if not seen:
         return "Scored on: nothing yet (no finished run)."
     return "Scored on: " + "; ".join(sorted(seen)) + "."

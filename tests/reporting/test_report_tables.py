@@ -186,7 +186,7 @@ def test_readme_figures_and_expectations(runs: dict[str, Any]) -> None:
     assert FAIL_MSG in text  # the failed job, with its reason
     assert text.count("Metric rules: Argoverse 1 metric rules (`argoverse1`).") == 3
     assert "## HOME-lab in the Argoverse 2 leaderboard layout" in text
-    assert "Scored on: the val split (the checkpoint chosen on val)." in text  # best.ckpt
+    assert "Scored on: the val split (the checkpoint chosen on val) of " in text  # best.ckpt
     s = runs["eval"]["samplers"]
     fde = [s[f"fde_L{i}"]["minFDE_6"] for i in range(8)]
     lower = sum(b < a for a, b in zip(fde[:-1], fde[1:], strict=True))

@@ -174,6 +174,6 @@ def test_an_unfinished_run_adds_no_split_to_a_caption(tmp_path: Path) -> None:
     assert r"\caption{Ablation study on trajectory sampling; Argoverse 1 metric rules}" in t3
     text = (tmp_path / "report" / "README.md").read_text()
     table2 = text.split("## Ablation study on output representation\n")[1].split("\n## ")[0]
-    assert "Scored on: the test split (the checkpoint chosen on val).\n" in table2
+    assert "Scored on: the test split (the checkpoint chosen on val) of 40 scenes.\n" in table2
     table3 = text.split("## Ablation study on trajectory sampling\n")[1].split("\n## ")[0]
     assert "Scored on: nothing yet (no finished run).\n" in table3
