@@ -211,7 +211,7 @@ def keeps(a: DictConfig) -> bool:
     return bool(a.resume or not a.train)
 
 
-def test_scenes(a: DictConfig, split: str) -> list[str]:
+def scenes_override(a: DictConfig, split: str) -> list[str]:
     """The evaluation override of ``test_scenes`` for a scored ``split``."""
     if a.test_scenes is None:
         return []
@@ -244,7 +244,7 @@ def evaluate_jobs(
                 calibrated = [fit, f"calibration_from={cal_dir}"]  # (K = 1: nothing to fit)
         good &= step(f"{scored_dir(a)}-{name}", ["home_lab.evaluate", ckpt, f"split={split}",
                      "sampler=all", f"hydra.run.dir={work / scored_dir(a) / name}",
-                     *calibrated, *completion, *test_scenes(a, split)],
+                     *calibrated, *completion, *scenes_override(a, split)],
                      logs, a.dry_run, keeps(a))  # fmt: skip
     return good
 
@@ -308,7 +308,7 @@ def main(a: DictConfig) -> None:
             ok &= step(f"{scored_dir(a)}-constant_velocity{tag}", ["home_lab.evaluate",
                        f"ckpt_path={cv_dir}", f"split={split}", "sampler=mr",
                        f"hydra.run.dir={work / scored_dir(a) / f'constant_velocity{tag}'}",
-                       *test_scenes(a, split)], logs, a.dry_run, keeps(a))  # fmt: skip
+                       *scenes_override(a, split)], logs, a.dry_run, keeps(a))  # fmt: skip
         else:
             ok = False
         baselines[data] = completion
