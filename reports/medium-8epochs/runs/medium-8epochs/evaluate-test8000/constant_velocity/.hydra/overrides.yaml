@@ -1,0 +1,4 @@
+- ckpt_path=/work/main/multirun/reproduce/medium-8epochs/constant_velocity
+- split=test
+- sampler=mr
+- test_scenes=8000

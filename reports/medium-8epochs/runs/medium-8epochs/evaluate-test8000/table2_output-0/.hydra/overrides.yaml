@@ -1,0 +1,7 @@
+- ckpt_path=/work/main/multirun/reproduce/medium-8epochs/table2_output/0/checkpoints/epoch07-mr60.0285.ckpt
+- split=test
+- sampler=all
+- sampler.kmeans_power=fit
+- calibration_from=/work/main/multirun/reproduce/medium-8epochs/calibrate/table2_output-0
+- completion_ckpt=/work/main/multirun/reproduce/medium-8epochs/completion/checkpoints/best.ckpt
+- test_scenes=8000

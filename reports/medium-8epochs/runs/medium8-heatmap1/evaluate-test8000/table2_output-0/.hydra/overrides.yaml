@@ -1,0 +1,7 @@
+- ckpt_path=/work/main/multirun/reproduce/medium8-heatmap1/table2_output/0/checkpoints/epoch07-mr60.0315.ckpt
+- split=test
+- sampler=all
+- sampler.kmeans_power=fit
+- calibration_from=/work/main/multirun/reproduce/medium8-heatmap1/calibrate/table2_output-0
+- completion_ckpt=/work/main/multirun/reproduce/medium8-heatmap1/completion/checkpoints/best.ckpt
+- test_scenes=8000

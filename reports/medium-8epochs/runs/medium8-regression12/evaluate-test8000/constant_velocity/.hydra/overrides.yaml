@@ -1,0 +1,4 @@
+- ckpt_path=/work/main/multirun/reproduce/medium8-regression12/constant_velocity
+- split=test
+- sampler=mr
+- test_scenes=8000

@@ -1,0 +1,6 @@
+- ckpt_path=/work/main/multirun/reproduce/medium8-regression12/table2_output/0/checkpoints/epoch06-mr60.1360.ckpt
+- split=test
+- sampler=all
+- sampler.kmeans_power=fit
+- calibration_from=/work/main/multirun/reproduce/medium8-regression12/calibrate/table2_output-0
+- test_scenes=8000
