@@ -1,0 +1,5 @@
+- model=constant_velocity
+- preset=medium
+- data=synth
+- trainer.precision=32-true
+- resume=true

@@ -1,0 +1,8 @@
+- seed=0
+- data.max_train_samples=2000
+- head=regression
+- +sweep=data_scaling
+- preset=medium
+- data=synth
+- trainer.precision=32-true
+- resume=True

@@ -1,0 +1,3 @@
+- ckpt_path=/work/main/multirun/reproduce/medium8-scaling-regression/constant_velocity
+- split=test
+- sampler=mr
