@@ -211,13 +211,9 @@ def keeps(a: DictConfig) -> bool:
     return bool(a.resume or not a.train)
 
 
-def scenes_override(a: DictConfig, split: str) -> list[str]:
-    """The evaluation override of ``test_scenes`` for a scored ``split``."""
-    if a.test_scenes is None:
-        return []
-    if split != "test":
-        raise SystemExit(f"test_scenes={a.test_scenes}: this data set is scored on {split}")
-    return [f"test_scenes={a.test_scenes}"]
+def scenes_override(a: DictConfig) -> list[str]:
+    """The scored evaluations' ``test_scenes`` override (a synthetic world: scored on test)."""
+    return [] if a.test_scenes is None else [f"test_scenes={a.test_scenes}"]
 
 
 def evaluate_jobs(
@@ -244,7 +240,7 @@ def evaluate_jobs(
                 calibrated = [fit, f"calibration_from={cal_dir}"]  # (K = 1: nothing to fit)
         good &= step(f"{scored_dir(a)}-{name}", ["home_lab.evaluate", ckpt, f"split={split}",
                      "sampler=all", f"hydra.run.dir={work / scored_dir(a) / name}",
-                     *calibrated, *completion, *scenes_override(a, split)],
+                     *calibrated, *completion, *scenes_override(a)],
                      logs, a.dry_run, keeps(a))  # fmt: skip
     return good
 
@@ -304,11 +300,10 @@ def main(a: DictConfig) -> None:
         cv = ["home_lab.train", "model=constant_velocity", f"hydra.run.dir={cv_dir}", *base]
         if train_step(f"constant_velocity{tag}", cv, cv_dir):  # the figures' baseline
             # scored on the protocol's split too, like the models beside it in the tables
-            split = PROTOCOL[data][0]
             ok &= step(f"{scored_dir(a)}-constant_velocity{tag}", ["home_lab.evaluate",
-                       f"ckpt_path={cv_dir}", f"split={split}", "sampler=mr",
+                       f"ckpt_path={cv_dir}", f"split={PROTOCOL[data][0]}", "sampler=mr",
                        f"hydra.run.dir={work / scored_dir(a) / f'constant_velocity{tag}'}",
-                       *scenes_override(a, split)], logs, a.dry_run, keeps(a))  # fmt: skip
+                       *scenes_override(a)], logs, a.dry_run, keeps(a))  # fmt: skip
         else:
             ok = False
         baselines[data] = completion

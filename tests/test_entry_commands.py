@@ -274,8 +274,8 @@ def test_reproduce_runs_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture
     assert sorted(found) == ["constant_velocity", *(f"table2_output-{j}" for j in "012")]
     assert {m["num_labelled"] for m in found.values()} == {12}
     assert {m["split"] for m in found.values()} == {"test"}
-    heat = next(m for m in found.values() if m["model"] == "heatmap")
-    assert heat["calibration_from"] == str(tmp_path / "work" / "calibrate" / "table2_output-0")
+    heat = next(name for name, m in found.items() if m["model"] == "heatmap")
+    assert found[heat]["calibration_from"] == str(tmp_path / "work" / "calibrate" / heat)
     assert json.loads((Path(f"{world}-test12") / "world.json").read_text())["n_test"] == 12
     text = (tmp_path / "reports" / "README.md").read_text()
     assert "evaluate-test12/table2_output-0/metrics.json" in text  # the tables read these

@@ -101,20 +101,20 @@ def merge_train_config(
     return copied
 
 
-def extend_test_split(cfg: DictConfig) -> str | None:
+def extend_test_split(cfg: DictConfig) -> None:
     """``test_scenes=N``: score the first N test scenes of the synthetic world (in place).
 
     The generator seeds each sequence by (world seed, split, index), so a world of the same
     options with only a test split of N sequences holds the training world's test split as
     its first ``n_test`` scenes and N - n_test more. It is generated on first use beside the
     training world, at ``<data.root>-test<N>`` (its cache beside it likewise), with the oracle
-    where the training world's test split has one. Returns that root (None: no ``test_scenes``
-    or N is the world's own ``n_test``). The data section is the training run's resolved one
+    where the training world's test split has one (nothing changes when N is the world's own
+    ``n_test``). The data section is the training run's resolved one
     (:func:`merge_train_config`), so each path that names the root is moved here.
     """
     n = cfg.get("test_scenes")
     if n is None:
-        return None
+        return
     if isinstance(n, bool) or not isinstance(n, int) or n < 1:
         raise ValueError(f"test_scenes: expected null or a number of scenes >= 1, got {n!r}")
     if cfg.split != "test":
@@ -126,7 +126,7 @@ def extend_test_split(cfg: DictConfig) -> str | None:
             f"futures (data=synth or synth_av2), got {OmegaConf.select(cfg, 'data.name')!r}"
         )
     if int(source.n_test) == n:
-        return None
+        return
     old, cache = str(data.root), str(data.cache_root)
     root = f"{old}-test{n}"
     data.root = source.root = root
@@ -134,7 +134,6 @@ def extend_test_split(cfg: DictConfig) -> str | None:
     data.cache_root = str(Path(root) / "cache") if inside else f"{cache}-test{n}"
     source.n_train, source.n_val, source.n_test = 0, 0, n
     source.oracle_splits = [s for s in source.oracle_splits if s == "test"]
-    return root
 
 
 def load_module(cfg: DictConfig, ckpt_path: Path) -> HomeLitModule:

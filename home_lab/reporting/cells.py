@@ -118,6 +118,11 @@ def sampler_order(label: str) -> tuple[int, str]:
     return (order.get(label, 4), label)
 
 
+def scored_scenes(ev: RunRecord) -> int:
+    """The scenes an evaluation scored (those with a future; 0 when it records none)."""
+    return int(ev.metrics.get("num_labelled") or ev.metrics.get("num_samples") or 0)
+
+
 def evaluations(runs: Sequence[RunRecord]) -> list[RunRecord]:
     """The finished evaluations of ``runs`` (units), the test split first (the protocol scores
     it where it has futures), then the most scored scenes (a larger test split of the same
@@ -125,8 +130,7 @@ def evaluations(runs: Sequence[RunRecord]) -> list[RunRecord]:
     found = [e for r in runs for e in ([r] if r.kind == "evaluation" else r.evaluations) if e.ok]
 
     def key(e: RunRecord) -> tuple[bool, int, str]:
-        scenes = e.metrics.get("num_labelled")
-        return (e.metrics.get("split") == "test", int(scenes or 0), str(e.path))
+        return (e.metrics.get("split") == "test", scored_scenes(e), str(e.path))
 
     return sorted(found, key=key, reverse=True)
 

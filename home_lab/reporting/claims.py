@@ -10,7 +10,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from home_lab.reporting.cells import Cell, cell_se, evaluations, pick_runs
+from home_lab.reporting.cells import Cell, cell_se, evaluations, pick_runs, scored_scenes
 from home_lab.reporting.collect import RunRecord
 from home_lab.reporting.figures import tradeoff_points
 from home_lab.reporting.tables import HEATMAP_SWEEPS, TableResult
@@ -49,11 +49,7 @@ class Comparison:
 def _scenes(records: Sequence[RunRecord]) -> int:
     runs = pick_runs(records, "heatmap", HEATMAP_SWEEPS)
     evs = evaluations(runs)
-    return (
-        int(evs[0].metrics.get("num_labelled") or evs[0].metrics.get("num_samples") or 0)
-        if evs
-        else 0
-    )
+    return scored_scenes(evs[0]) if evs else 0
 
 
 #: Beyond this factor on the scenes x seeds a margin is taken as nil, not as undecided.

@@ -17,6 +17,7 @@ from home_lab.reporting.cells import (
     run_metrics,
     sampler_order,
     scored_evaluations,
+    scored_scenes,
     seeds_se,
     sources,
 )
@@ -174,7 +175,7 @@ def diagnostics(records: Sequence[RunRecord]) -> list[str]:
     evs = scored_evaluations(runs)  # heatmap_evaluations(records), with the runs kept
     if not evs:
         return ["No heatmap evaluation: nothing to diagnose."]
-    n = int(evs[0].metrics.get("num_samples") or 0)
+    n = scored_scenes(evs[0])
     keys = ("MR_1", "MR_6", "minFDE_6")
     per_seed = [_block(e, "samplers", "mr") for e in evs]
     mr = mean_block(per_seed, keys)
@@ -289,8 +290,8 @@ def protocol_line(result: TableResult) -> str:
         which = "the last checkpoint" if last else "the checkpoint chosen on val"
         if unit.model == "constant_velocity":
             which = "no checkpoint: constant velocity"
-        scenes = rec.metrics.get("num_labelled") or rec.metrics.get("num_samples")
-        of = f" of {int(scenes):,} scenes" if scenes else ""  # (test_scenes: more than n_test)
+        scenes = scored_scenes(rec)
+        of = f" of {scenes:,} scenes" if scenes else ""  # (test_scenes: more than n_test)
         seen.add(f"the {rec.metrics.get('split', '?')} split ({which}){of}")
     if not seen:
         return "Scored on: nothing yet (no finished run)."
