@@ -55,9 +55,10 @@ last job ends.
 ``train=false`` runs no training step: each sweep's jobs that finished before are scored (an
 evaluation already made with the same arguments after its inputs is kept, as with
 ``resume=true``) and the report is rebuilt, leaving every training run's files as they were
-(a resumed sweep would rewrite its jobs' status files, which a packed copy must match). A
-finished piece re-scored on 8,000 test scenes: its own command with ``train=false
-test_scenes=8000``.
+(a resumed sweep would rewrite its jobs' status files, which a packed copy must match); where
+a run to score is missing (a clone without the piece's work folder), the steps fail and the
+report in ``out`` is left as it was. A finished piece re-scored on 8,000 test scenes: its own
+command with ``train=false test_scenes=8000``.
 
 ``pack=true`` is for a reproduction run in pieces on machines that keep nothing between them
 (a seed at a time, each piece in its own ``work`` folder): what the report reads of each
@@ -340,6 +341,9 @@ def main(a: DictConfig) -> None:
     else:
         report = ["home_lab.report", f"runs={runs}", f"out={out}"]
     report += [f"qualitative_scene={scene}"] if scene else []
+    if not a.train and not ok:  # runs to score are missing: a report of less would replace
+        print(f"  [report] not rebuilt (train=false, steps failed above): {out} kept as it was")
+        raise SystemExit(1)  # (a committed report, on a clone without the work folder)
     ok &= step("report", report, logs, a.dry_run)
     print(f"report: {out / 'README.md'}" + ("" if ok else " (some steps failed: see above)"))
     if not ok:

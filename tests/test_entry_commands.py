@@ -353,6 +353,26 @@ def test_training_only_sweeps_are_not_evaluated(tmp_path: Path) -> None:
     assert ran == ["constant_velocity", "evaluate-constant_velocity", "data_scaling", "report"]
 
 
+def test_train_false_without_the_trained_runs_keeps_the_report(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``train=false`` on a work folder that lacks the runs it would score (a clone without
+    the piece's work folder): the steps fail, and the report already in ``out`` is not
+    replaced by a report of nothing."""
+    out = tmp_path / "reports"
+    out.mkdir()
+    (out / "README.md").write_text("the committed report\n")
+    args = [f"work={tmp_path / 'work'}", f"out={out}", "scale=medium", "only=[table2_output]",
+            "train=false", "test_scenes=8000"]  # fmt: skip
+    with pytest.raises(SystemExit) as stop:
+        run_entry_point(_reproduce_main(), "reproduce.py", args)  # type: ignore[arg-type]
+    assert stop.value.code == 1
+    printed = capsys.readouterr().out
+    assert "[completion] not run (train=false): FAILED" in printed
+    assert "[report] not rebuilt" in printed and "+ [report]" not in printed
+    assert (out / "README.md").read_text() == "the committed report\n"
+
+
 def test_sweep_overrides_reach_the_sweeps_only(capsys: pytest.CaptureFixture[str]) -> None:
     """sweep_overrides end each sweep's command (where Hydra's command line beats the sweep
     config's params: tests/reporting/test_launchers runs head=heatmap,regression as two jobs)
