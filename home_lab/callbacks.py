@@ -7,6 +7,7 @@ from typing import Any
 
 import lightning as L
 import torch
+from lightning.pytorch.callbacks import ModelCheckpoint
 
 
 class NonFiniteLossError(RuntimeError):
@@ -39,3 +40,26 @@ class NanGuard(L.Callback):
                 f"(global step {trainer.global_step}, sequences {ids}); the last good "
                 f"checkpoints are in {trainer.default_root_dir}/checkpoints"
             )
+
+
+class StepCheckpoint(ModelCheckpoint):
+    """``last.ckpt`` every ``every_n_train_steps`` training steps, except on an epoch's last batch.
+
+    A checkpoint written on an epoch's last batch comes before that epoch's validation, and
+    Lightning resumes from such a checkpoint at the next epoch: a run stopped during the
+    validation would never validate that epoch. The epoch-end ``last.ckpt`` of the best-model
+    checkpoint (written after the validation) stands in for it; a run stopped during the
+    validation resumes from the step checkpoint before, a few minutes earlier, and validates.
+    """
+
+    def on_train_batch_end(
+        self,
+        trainer: L.Trainer,
+        pl_module: L.LightningModule,
+        outputs: Any,
+        batch: Any,
+        batch_idx: int,
+    ) -> None:
+        if batch_idx + 1 >= trainer.num_training_batches:
+            return
+        super().on_train_batch_end(trainer, pl_module, outputs, batch, batch_idx)

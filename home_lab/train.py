@@ -29,8 +29,15 @@ from home_lab.config import CONFIG_DIR
 from home_lab.io import read_json, write_json, write_text
 from home_lab.loggers import AppendingCSVLogger
 
-#: Keys that may differ between a run and its resumption (how it is started, not what it is).
-RESUME_IGNORED = ("ckpt_path", "resume")
+#: Keys (and the sections under them) that may differ between a run and its resumption: how
+#: it is started and how often it keeps a mid-epoch ``last.ckpt``, not what it computes (a
+#: resume goes on exactly where the checkpoint stood, wherever that was).
+RESUME_IGNORED = ("ckpt_path", "resume", "callbacks.periodic_checkpoint",
+                  "preset.checkpoint_every_n_steps")  # fmt: skip
+
+
+def _ignored_on_resume(key: str) -> bool:
+    return any(key == k or key.startswith(f"{k}.") for k in RESUME_IGNORED)
 
 
 def build(cfg: DictConfig) -> tuple[L.LightningDataModule, L.LightningModule, L.Trainer]:
@@ -76,7 +83,7 @@ def resume_state(cfg: DictConfig) -> tuple[str, dict[str, Any] | None]:
     unset = "<unset>"
     differ = sorted(
         k for k in set(saved) | set(now)
-        if k.split(".")[0] not in RESUME_IGNORED and saved.get(k, unset) != now.get(k, unset)
+        if not _ignored_on_resume(k) and saved.get(k, unset) != now.get(k, unset)
     )  # fmt: skip
     if differ:
         shown = ", ".join(f"{k}: {saved.get(k, unset)!r} -> {now.get(k, unset)!r}"

@@ -14,9 +14,12 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
+from conftest import Compose
+from omegaconf import OmegaConf
 from reporting.report_runs import documented_commands, run_entry_point
 
 from home_lab.train import main as train_main
+from home_lab.train import resume_state
 
 RESUME = [a for a in documented_commands("home_lab.train", ("README.md",)) if "resume=true" in a]
 
@@ -122,3 +125,25 @@ def test_another_config_is_refused(
     assert "head._target_: 'home_lab.models.heads.HeatmapHead' -> " in err
     assert "new hydra.run.dir" in err
     assert (run / "metrics.json").read_bytes() == before  # nothing overwritten
+
+
+def test_how_often_last_ckpt_is_written_may_change_on_resume(compose_config: Compose) -> None:
+    """Mid-epoch checkpoints (their class, their spacing) are not what a run computes: a run
+    started with others resumes; anything else that differs is still refused."""
+    cfg = compose_config(["preset=medium"])
+    run = Path(cfg.run_dir)
+    (run / "checkpoints").mkdir(parents=True)
+    (run / "checkpoints" / "last.ckpt").write_bytes(b"")
+    saved = OmegaConf.to_container(cfg, resolve=True)
+    periodic = saved["callbacks"]["periodic_checkpoint"]  # type: ignore[index]
+    periodic["_target_"] = "lightning.pytorch.callbacks.ModelCheckpoint"
+    periodic["every_n_train_steps"] = 100
+    saved["preset"]["checkpoint_every_n_steps"] = 100  # type: ignore[index]
+    OmegaConf.save(OmegaConf.create(saved), run / "config.yaml")
+    assert resume_state(cfg) == ("resume", None)
+    saved["callbacks"]["checkpoint"]["monitor"] = "val/MR_1"  # type: ignore[index]  # chooses another best checkpoint
+    saved["preset"]["checkpoint_every_n_stepsX"] = 1  # type: ignore[index]  # starts like one
+    OmegaConf.save(OmegaConf.create(saved), run / "config.yaml")
+    refused = r"callbacks\.checkpoint\.monitor.*checkpoint_every_n_stepsX"
+    with pytest.raises(ValueError, match=refused):
+        resume_state(cfg)

@@ -11,9 +11,10 @@ checkpoint:
   enable_version_counter: false   # one last.ckpt, whichever callback wrote it last
 # last.ckpt every preset.checkpoint_every_n_steps training steps too, so that a run killed
 # mid-epoch resumes from minutes ago (ckpt_path=<run>/checkpoints/last.ckpt), not from the
-# last epoch's end. Disabled where the preset sets null.
+# last epoch's end; never on an epoch's last batch, before its validation (the checkpoint
+# above writes last.ckpt after it). Disabled where the preset sets null.
 periodic_checkpoint:
-  _target_: lightning.pytorch.callbacks.ModelCheckpoint
+  _target_: home_lab.callbacks.StepCheckpoint
   dirpath: ${run_dir}/checkpoints
   every_n_train_steps: ${preset.checkpoint_every_n_steps}
   save_top_k: 0
