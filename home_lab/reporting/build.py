@@ -11,7 +11,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from home_lab.io import write_text
+from home_lab.io import read_json, write_json, write_text
 from home_lab.reporting import curves
 from home_lab.reporting import figures as figs
 from home_lab.reporting.cells import paper_records, pick_runs
@@ -35,7 +35,12 @@ def qualitative(
     records: Sequence[RunRecord], out: Path, scenes: Sequence[int], scene: Path | None = None
 ) -> figs.Figure:
     """The qualitative panels of the first heatmap training run with a checkpoint (its
-    validation ``scenes``, and the Argoverse 2 scenario folder ``scene`` when given)."""
+    validation ``scenes``, and the Argoverse 2 scenario folder ``scene`` when given).
+
+    Drawn panels are described in ``out/fig_qualitative.json`` (the sweep job, the scenes);
+    a later report over the packed copies of the same job (which keep no checkpoints: a
+    piece's report, a rebuild on a clone) keeps that figure rather than dropping it.
+    """
     from home_lab.reporting.qualitative import qualitative_figure
 
     picked = [r for r in pick_runs(records, "heatmap", HEATMAP_SWEEPS) if r.kind == "train"]
@@ -50,16 +55,50 @@ def qualitative(
         and (r.sweep, r.seed, r.started) in jobs
     ]  # fmt: skip
     runs = [r for r in picked + originals if r.ok and any((r.path / "checkpoints").glob("*.ckpt"))]
+    wanted: dict[str, object] = {"scenes": list(scenes), "scene": scene and scene.name}
     if not runs:  # (packed runs have no checkpoints: a piece without Table II's heatmap)
-        why = "no heatmap training run with a checkpoint"
-        if (out / "fig_qualitative.png").is_file():  # kept, but not vouched for by this report
-            why += "; the fig_qualitative.png in this folder is an earlier report's"
-        return figs.Figure("qualitative", None, why)
+        return _earlier_qualitative(out, picked, wanted)
     try:
         path = qualitative_figure(runs[0].path, out, scenes, scene)
     except (OSError, ValueError, KeyError, RuntimeError) as exc:
         return figs.Figure("qualitative", None, f"{runs[0].label()}: {type(exc).__name__}: {exc}")
+    job = {"sweep": runs[0].sweep, "seed": runs[0].seed, "started": runs[0].started}
+    write_json(out / QUALITATIVE_RECORD, {**job, **wanted, "code": code_version()})
     return figs.Figure("qualitative", path, None, (runs[0].label(),))
+
+
+#: Beside ``fig_qualitative.png``: the job and the scenes its panels were drawn from.
+QUALITATIVE_RECORD = "fig_qualitative.json"
+
+
+def _earlier_qualitative(
+    out: Path, picked: Sequence[RunRecord], wanted: dict[str, object]
+) -> figs.Figure:
+    """The ``fig_qualitative.png`` an earlier report drew in ``out`` when it shows ``wanted``
+    (the same scenes) of one of the ``picked`` runs' jobs; else the figure, missing."""
+    why = "no heatmap training run with a checkpoint"
+    png, record = out / "fig_qualitative.png", out / QUALITATIVE_RECORD
+    if not png.is_file():
+        return figs.Figure("qualitative", None, why)
+    drawn: dict[str, object] = {}
+    if record.is_file():
+        try:
+            drawn = read_json(record)
+        except ValueError as exc:
+            why += f"; {exc}"
+    same = [
+        r for r in picked
+        if r.started and {"sweep": r.sweep, "seed": r.seed, "started": r.started, **wanted}
+        == {k: drawn.get(k) for k in ("sweep", "seed", "started", *wanted)}
+    ]  # fmt: skip
+    if not same:  # kept, but not vouched for by this report
+        why += "; the fig_qualitative.png in this folder is an earlier report's"
+        return figs.Figure("qualitative", None, why)
+    note = (
+        f"drawn by an earlier report (code {drawn.get('code')}) from this job's checkpoint, "
+        "which its copy here does not keep"
+    )
+    return figs.Figure("qualitative", png, note, (same[0].label(),))
 
 
 def build_report(

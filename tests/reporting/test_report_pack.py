@@ -226,6 +226,45 @@ def test_a_packed_copy_beside_its_original_draws_from_the_originals_checkpoint(
     assert fig.path is None and "no heatmap training run with a checkpoint" in str(fig.note)
 
 
+def test_a_report_over_the_packed_copy_keeps_the_panels_drawn_from_its_job(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A piece's report (or a rebuild on a clone) reads the packed copies, which keep no
+    checkpoints: the panels an earlier report drew from the same job's checkpoint, with the
+    same scenes, are kept and said to be; other scenes, or another job of the same sweep and
+    seed, leave the figure missing (and the earlier file untouched)."""
+    import home_lab.reporting.qualitative as qualitative_module
+    from home_lab.reporting.build import QUALITATIVE_RECORD, qualitative
+
+    work = piece(tmp_path / "multirun" / "medium-seed0", (0,), "2026-12-18 05:00:00 UTC", 0.1, 0)
+    out = tmp_path / "reports"
+    report([work], out, pack=True)
+
+    def fake_figure(run: Path, folder: Path, scenes: object, scene: object) -> Path:
+        (folder / "fig_qualitative.png").write_bytes(f"panels of {run.name}".encode())
+        return folder / "fig_qualitative.png"
+
+    monkeypatch.setattr(qualitative_module, "qualitative_figure", fake_figure)
+    scene = tmp_path / "0a1e6f0a-scenario"
+    drawn = qualitative(collect_runs([out / "runs", work]), out, (0, 1), scene)
+    assert drawn.path == out / "fig_qualitative.png" and drawn.note is None
+    assert json.loads((out / QUALITATIVE_RECORD).read_text())["scene"] == scene.name
+    panels = drawn.path.read_bytes()
+
+    packed = collect_runs([out / "runs"])
+    kept = qualitative(packed, out, (0, 1), scene)
+    assert kept.path == drawn.path and "drawn by an earlier report" in str(kept.note)
+    assert kept.runs == (packed[0].label(),) and "runs" in kept.runs[0]
+    assert qualitative(packed, out, (0, 2), scene).path is None  # other scenes
+    assert qualitative(packed, out, (0, 1), None).path is None  # without the AV2 scene
+
+    other = piece(tmp_path / "multirun" / "again", (0,), "2026-12-19 05:00:00 UTC", 0.1, 0)
+    shutil.rmtree(other / "table2_output" / "0" / "checkpoints")  # same sweep and seed, later
+    fig = qualitative(collect_runs([other]), out, (0, 1), scene)
+    assert fig.path is None and "is an earlier report's" in str(fig.note)
+    assert (out / "fig_qualitative.png").read_bytes() == panels
+
+
 def test_a_larger_test_split_is_read_before_the_worlds_own(tmp_path: Path) -> None:
     """A finished piece re-scored with ``test_scenes`` (``<work>/evaluate-test<N>``, beside
     its ``evaluate/``): the tables read the evaluation with the most scenes, whichever folder
