@@ -304,8 +304,9 @@ def scale_lines(records: Sequence[RunRecord]) -> list[str]:
     sigma) adds no line of its own. A warning names a preset whose runs of one model (the
     seeds a table cell averages) differ in their settings, and what differs (constant velocity,
     which learns nothing, is not compared); another model's (the completion model) may train
-    its own epochs."""
+    its own epochs. Constant velocity's settings are listed only where it is all there is."""
     train = [r for r in records if r.kind == "train" and r.scale]
+    learned = [r for r in train if getattr(r, "model", None) != "constant_velocity"]
 
     def parts(scale: str) -> tuple[str, set[str]]:
         preset, _, rest = scale.partition(": ")
@@ -317,15 +318,14 @@ def scale_lines(records: Sequence[RunRecord]) -> list[str]:
             o != s and parts(o)[0] == parts(s)[0] and parts(s)[1] <= parts(o)[1] for o in found
         ))  # fmt: skip
 
-    scales = distinct({str(r.scale) for r in train})
+    scales = distinct({str(r.scale) for r in learned or train})
     if not scales:
         return []
     lines = ["Scale of the runs (what the preset sets; physical sizes keep their meaning in "
              "metres across presets):", "", *(f"- {s}" for s in scales), ""]  # fmt: skip
     by_model: dict[str, list[RunRecord]] = {}
-    for r in train:  # constant velocity learns nothing: its epochs are moot
-        if getattr(r, "model", None) != "constant_velocity":
-            by_model.setdefault(str(getattr(r, "model", None)), []).append(r)
+    for r in learned:  # constant velocity learns nothing: its epochs are moot
+        by_model.setdefault(str(getattr(r, "model", None)), []).append(r)
     mixed: dict[str, list[str]] = {}  # preset -> what differs, model by model
     for model, runs in sorted(by_model.items()):
         found = distinct({str(r.scale) for r in runs})

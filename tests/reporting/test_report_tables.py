@@ -386,6 +386,9 @@ def test_another_models_epochs_are_not_flagged(compose_config: Any) -> None:
     cv = [run("constant_velocity", "model=constant_velocity", f"preset.max_epochs={n}")
           for n in (4, 8)]  # fmt: skip
     assert not any("different settings" in x for x in scale_lines([longer, *cv]))
+    # nor listed beside a model that learns (a 4-epoch baseline beside 8-epoch models)
+    assert [x for x in scale_lines([longer, *cv]) if x.startswith("- ")] == [f"- {longer.scale}"]
+    assert f"- {cv[0].scale}" in scale_lines(cv[:1])  # unless it is all there is
 
 
 def test_our_caption_names_the_split_our_cells_were_scored_on(tmp_path: Path) -> None:
