@@ -10,16 +10,18 @@ from __future__ import annotations
 
 import json
 import shutil
+from collections.abc import Callable
 from pathlib import Path
 
 import pandas as pd
 import pytest
-from conftest import Compose
-from omegaconf import OmegaConf
+from omegaconf import DictConfig, OmegaConf
 from reporting.report_runs import documented_commands, run_entry_point
 
 from home_lab.train import main as train_main
 from home_lab.train import resume_state
+
+Compose = Callable[..., DictConfig]  # conftest's compose_config fixture
 
 RESUME = [a for a in documented_commands("home_lab.train", ("README.md",)) if "resume=true" in a]
 

@@ -5,16 +5,19 @@ epoch, and the stopped epoch would have no validation row)."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import lightning as L
 import pytest
 import torch
-from conftest import Compose
 from hydra.utils import instantiate
 from lightning.pytorch.demos.boring_classes import BoringModel
+from omegaconf import DictConfig
 
 from home_lab.callbacks import StepCheckpoint
+
+Compose = Callable[..., DictConfig]  # conftest's compose_config fixture
 
 pytestmark = pytest.mark.faults
 
