@@ -151,7 +151,7 @@ trainer:
   accelerator: cpu
   devices: 1
   precision: 32-true
-  max_epochs: 4
+  max_epochs: 8
   log_every_n_steps: 10
   num_sanity_val_steps: 0
   gradient_clip_val: null
@@ -175,7 +175,7 @@ callbacks:
     save_last: true
     enable_version_counter: false
   periodic_checkpoint:
-    _target_: lightning.pytorch.callbacks.ModelCheckpoint
+    _target_: home_lab.callbacks.StepCheckpoint
     dirpath: /work/main/multirun/reproduce/medium-8epochs/completion/checkpoints
     every_n_train_steps: 250
     save_top_k: 0
@@ -197,8 +197,8 @@ preset:
   width_mult: 0.25
   batch_size: 32
   num_workers: 2
-  max_epochs: 4
+  max_epochs: 8
   lr_milestones:
-  - 2
-  - 3
+  - 4
+  - 6
   checkpoint_every_n_steps: 250

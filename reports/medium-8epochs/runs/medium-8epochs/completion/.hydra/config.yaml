@@ -154,7 +154,7 @@ callbacks:
     save_last: true
     enable_version_counter: false
   periodic_checkpoint:
-    _target_: lightning.pytorch.callbacks.ModelCheckpoint
+    _target_: home_lab.callbacks.StepCheckpoint
     dirpath: ${run_dir}/checkpoints
     every_n_train_steps: ${preset.checkpoint_every_n_steps}
     save_top_k: 0
@@ -176,8 +176,8 @@ preset:
   width_mult: 0.25
   batch_size: 32
   num_workers: 2
-  max_epochs: 4
+  max_epochs: 8
   lr_milestones:
-  - 2
-  - 3
+  - 4
+  - 6
   checkpoint_every_n_steps: 250

@@ -220,7 +220,7 @@ callbacks:
     save_last: true
     enable_version_counter: false
   periodic_checkpoint:
-    _target_: lightning.pytorch.callbacks.ModelCheckpoint
+    _target_: home_lab.callbacks.StepCheckpoint
     dirpath: /work/main/multirun/reproduce/medium-8epochs/evaluate-test8000/table2_output-0/checkpoints
     every_n_train_steps: null
     save_top_k: 0

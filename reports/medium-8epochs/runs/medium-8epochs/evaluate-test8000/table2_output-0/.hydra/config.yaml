@@ -169,7 +169,7 @@ callbacks:
     save_last: true
     enable_version_counter: false
   periodic_checkpoint:
-    _target_: lightning.pytorch.callbacks.ModelCheckpoint
+    _target_: home_lab.callbacks.StepCheckpoint
     dirpath: ${run_dir}/checkpoints
     every_n_train_steps: ${preset.checkpoint_every_n_steps}
     save_top_k: 0

@@ -169,7 +169,7 @@ callbacks:
     save_last: true
     enable_version_counter: false
   periodic_checkpoint:
-    _target_: lightning.pytorch.callbacks.ModelCheckpoint
+    _target_: home_lab.callbacks.StepCheckpoint
     dirpath: ${run_dir}/checkpoints
     every_n_train_steps: ${preset.checkpoint_every_n_steps}
     save_top_k: 0
@@ -200,6 +200,7 @@ completion_ckpt: /work/main/multirun/reproduce/medium-8epochs/completion/checkpo
 completion_fallback: constant_acceleration
 completion_pin_endpoint: true
 split: test
+test_scenes: null
 device: auto
 limit_batches: null
 oracle: auto
