@@ -47,9 +47,10 @@ class StepCheckpoint(ModelCheckpoint):
 
     A checkpoint written on an epoch's last batch comes before that epoch's validation, and
     Lightning resumes from such a checkpoint at the next epoch: a run stopped during the
-    validation would never validate that epoch. The epoch-end ``last.ckpt`` of the best-model
-    checkpoint (written after the validation) stands in for it; a run stopped during the
-    validation resumes from the step checkpoint before, a few minutes earlier, and validates.
+    validation would never validate that epoch. Without it, a run stopped during (or soon after)
+    the validation resumes from the step checkpoint before, a few minutes earlier, and trains and
+    validates the epoch's end again (the same steps and numbers: the resume is exact); the
+    best-model checkpoint also writes ``last.ckpt`` after a validation that improved it.
     """
 
     def on_train_batch_end(

@@ -11,8 +11,8 @@ checkpoint:
   enable_version_counter: false   # one last.ckpt, whichever callback wrote it last
 # last.ckpt every preset.checkpoint_every_n_steps training steps too, so that a run killed
 # mid-epoch resumes from minutes ago (ckpt_path=<run>/checkpoints/last.ckpt), not from the
-# last epoch's end; never on an epoch's last batch, before its validation (the checkpoint
-# above writes last.ckpt after it). Disabled where the preset sets null.
+# last epoch's end; never on an epoch's last batch, before its validation (a run stopped there
+# resumes from the step before and validates that epoch). Disabled where the preset sets null.
 periodic_checkpoint:
   _target_: home_lab.callbacks.StepCheckpoint
   dirpath: ${run_dir}/checkpoints
