@@ -47,12 +47,12 @@ def qualitative(
     # A packed copy read beside its original (a piece's report redone from its work folder):
     # the newest-folder rule picks the copy, which has no checkpoints; the original is the same
     # job (its sweep, seed and recorded start), so the panels are drawn from its checkpoint.
-    jobs = {(r.sweep, r.seed, r.started) for r in picked if r.started}
+    jobs = [_job(r) for r in picked if r.started]
     chosen = {r.path for r in picked}
     originals = [
         r for r in records
         if r.kind == "train" and r.model == "heatmap" and r.path not in chosen
-        and (r.sweep, r.seed, r.started) in jobs
+        and _job(r) in jobs
     ]  # fmt: skip
     runs = [r for r in picked + originals if r.ok and any((r.path / "checkpoints").glob("*.ckpt"))]
     wanted: dict[str, object] = {"scenes": list(scenes), "scene": scene and scene.name}
@@ -62,13 +62,17 @@ def qualitative(
         path = qualitative_figure(runs[0].path, out, scenes, scene)
     except (OSError, ValueError, KeyError, RuntimeError) as exc:
         return figs.Figure("qualitative", None, f"{runs[0].label()}: {type(exc).__name__}: {exc}")
-    job = {"sweep": runs[0].sweep, "seed": runs[0].seed, "started": runs[0].started}
-    write_json(out / QUALITATIVE_RECORD, {**job, **wanted, "code": code_version()})
+    write_json(out / QUALITATIVE_RECORD, {**_job(runs[0]), **wanted, "code": code_version()})
     return figs.Figure("qualitative", path, None, (runs[0].label(),))
 
 
 #: Beside ``fig_qualitative.png``: the job and the scenes its panels were drawn from.
 QUALITATIVE_RECORD = "fig_qualitative.json"
+
+
+def _job(r: RunRecord) -> dict[str, object]:
+    """The sweep job a run came from: its packed copy and its original share it."""
+    return {"sweep": r.sweep, "seed": r.seed, "started": r.started}
 
 
 def _earlier_qualitative(
@@ -88,8 +92,7 @@ def _earlier_qualitative(
             why += f"; {exc}"
     same = [
         r for r in picked
-        if r.started and {"sweep": r.sweep, "seed": r.seed, "started": r.started, **wanted}
-        == {k: drawn.get(k) for k in ("sweep", "seed", "started", *wanted)}
+        if r.started and {**_job(r), **wanted} == {k: drawn.get(k) for k in (*_job(r), *wanted)}
     ]  # fmt: skip
     if not same:  # kept, but not vouched for by this report
         why += "; the fig_qualitative.png in this folder is an earlier report's"
