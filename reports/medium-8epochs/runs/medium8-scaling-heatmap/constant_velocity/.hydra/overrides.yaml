@@ -1,0 +1,4 @@
+- model=constant_velocity
+- preset=medium
+- data=synth
+- trainer.precision=32-true

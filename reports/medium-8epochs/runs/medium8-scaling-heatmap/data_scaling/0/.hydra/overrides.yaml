@@ -1,0 +1,7 @@
+- seed=0
+- data.max_train_samples=8000
+- head=heatmap
+- +sweep=data_scaling
+- preset=medium
+- data=synth
+- trainer.precision=32-true

@@ -1,0 +1,226 @@
+task_name: evaluate
+seed: 0
+work_dir: ${hydra:runtime.cwd}
+run_dir: ${hydra:runtime.output_dir}
+ckpt_path: /work/main/multirun/reproduce/medium8-scaling-heatmap/constant_velocity
+resume: false
+channels_last: false
+compile: false
+data:
+  _target_: home_lab.data.datamodule.HomeDataModule
+  name: synth
+  root: ${oc.env:HOME_LAB_DATA,${work_dir}/data}/synth_${preset.name}
+  num_history: 20
+  num_future: 30
+  raster_history_s: 2.0
+  output_range_m: 72.0
+  source:
+    _target_: home_lab.data.sources.SynthSource
+    root: ${data.root}
+    n_train: ${preset.world.n_train}
+    n_val: ${preset.world.n_val}
+    n_test: ${preset.world.n_test}
+    seed: ${preset.world.seed}
+    oracle_rollouts: ${preset.world.oracle_rollouts}
+    oracle_splits:
+    - val
+    - test
+    test_futures: true
+    workers: ${data.preprocess_workers}
+    num_history: ${data.num_history}
+    lane_width_m: 3.8
+  cache_root: ${data.root}/cache
+  rasterizer: ${raster}
+  sample_options:
+    _target_: home_lab.data.preprocess.SampleOptions
+    max_agents: ${data.max_agents}
+    map_radius_m: 80.0
+    neighbour_radius_m: 100.0
+  max_agents: 32
+  batch_size: ${preset.batch_size}
+  num_workers: ${preset.num_workers}
+  augmentation:
+    _target_: home_lab.data.dataset.Augmentation
+    rotation_p: 0.5
+    max_rotation_rad: 0.7853981633974483
+  preprocess_workers: 2
+  shard_size: 1000
+  max_train_samples: null
+  fill_epoch: false
+  on_error: raise
+raster:
+  _target_: home_lab.raster.rasterizer.Rasterizer
+  size_px: 112
+  resolution_m: 1.0
+  num_history: ${drawn_steps:${oc.select:data.raster_history_s,2.0},${.history_stride}}
+  history_stride: 2
+  channel_dropout_p: 0.1
+  agent_length_m: 4.5
+  agent_width_m: 2.0
+  min_motion_m: 0.1
+  boundary_thickness_px: 1
+  centerline_thickness_px: 1
+  hue_bins: 64
+  subpixel_bits: 4
+model:
+  _target_: home_lab.lit_module.HomeLitModule
+  _convert_: all
+  net:
+    _target_: home_lab.models.home.HomeModel
+    backbone: ${backbone}
+    head: ${head}
+    in_channels: ${raster_channels:${raster.num_history}}
+    input_size: ${raster.size_px}
+    resolution_m: ${raster.resolution_m}
+    range_layers: null
+    output_range_m: ${data.output_range_m}
+    range_channels: 512
+    use_history: true
+    use_attention: true
+    history_conv_channels: 64
+    history_dim: 128
+    gru_layers: 1
+    attention_dim: 128
+    attention_heads: 1
+    coord: true
+    width_mult: ${preset.width_mult}
+  sampler: ${sampler}
+  val_ks:
+  - 1
+  - 6
+  channels_last: ${channels_last}
+  compile_net: ${compile}
+  optimizer:
+    _target_: torch.optim.Adam
+    _partial_: true
+    lr: 0.001
+  scheduler: ${schedule.scheduler}
+  scheduler_interval: ${schedule.interval}
+backbone:
+  _target_: home_lab.models.backbone.PaperCNN
+  _partial_: true
+  channels:
+  - 64
+  - 128
+  - 256
+  - 512
+  convs_per_stage:
+  - 2
+  - 2
+  - 2
+  - 2
+  coord: true
+  width_mult: ${preset.width_mult}
+head:
+  _target_: home_lab.models.heads.HeatmapHead
+  _partial_: true
+  decoder_channels:
+  - 256
+  - 128
+  - 64
+  - 32
+  coord: true
+  prior_prob: 1.0e-06
+  width_mult: ${preset.width_mult}
+  sigma_m: 2.0
+sampler:
+  _target_: home_lab.samplers.samplers.MRSampler
+  k: 6
+  resolution_m: ${raster.resolution_m}
+  radius_m: 1.8
+  sample_resolution_m: 0.25
+schedule:
+  scheduler:
+    _target_: torch.optim.lr_scheduler.MultiStepLR
+    _partial_: true
+    milestones: ${preset.lr_milestones}
+    gamma: 0.5
+  interval: epoch
+trainer:
+  _target_: lightning.Trainer
+  accelerator: cpu
+  devices: 1
+  precision: ${cpu_precision:}
+  max_epochs: ${preset.max_epochs}
+  log_every_n_steps: 10
+  num_sanity_val_steps: 0
+  gradient_clip_val: null
+  deterministic: false
+  default_root_dir: ${run_dir}
+logger:
+  csv:
+    _target_: home_lab.loggers.AppendingCSVLogger
+    save_dir: ${run_dir}
+    name: logs
+    version: ''
+callbacks:
+  checkpoint:
+    _target_: lightning.pytorch.callbacks.ModelCheckpoint
+    dirpath: ${run_dir}/checkpoints
+    filename: epoch{epoch:02d}-mr6{val/MR_6:.4f}
+    auto_insert_metric_name: false
+    monitor: val/MR_6
+    mode: min
+    save_top_k: 1
+    save_last: true
+    enable_version_counter: false
+  periodic_checkpoint:
+    _target_: home_lab.callbacks.StepCheckpoint
+    dirpath: ${run_dir}/checkpoints
+    every_n_train_steps: ${preset.checkpoint_every_n_steps}
+    save_top_k: 0
+    save_last: true
+    enable_version_counter: false
+  lr_monitor:
+    _target_: lightning.pytorch.callbacks.LearningRateMonitor
+    logging_interval: epoch
+  nan_guard:
+    _target_: home_lab.callbacks.NanGuard
+preset:
+  name: demo
+  world:
+    n_train: 800
+    n_val: 200
+    n_test: 200
+    seed: 0
+    oracle_rollouts: 64
+  width_mult: 0.25
+  batch_size: 16
+  num_workers: 2
+  max_epochs: 3
+  lr_milestones:
+  - 2
+  checkpoint_every_n_steps: null
+train_config: auto
+completion_ckpt: null
+completion_fallback: constant_acceleration
+completion_pin_endpoint: true
+split: test
+test_scenes: null
+device: auto
+limit_batches: null
+oracle: auto
+save_predictions: false
+calibration_from: null
+evaluation:
+  ks:
+  - 1
+  - 6
+  k_max: 10
+  exact_curve: false
+  probability_radius_m: 2.0
+  calibration_label: mr
+  calibration_bins: 10
+  calibration_binning: quantile
+  kmeans_power_candidates:
+  - 1.0
+  - 1.25
+  - 1.5
+  - 2.0
+  - 2.5
+  - 3.0
+  - 4.0
+  step_s: 0.1
+submission:
+  format: auto
+  sampler: mr

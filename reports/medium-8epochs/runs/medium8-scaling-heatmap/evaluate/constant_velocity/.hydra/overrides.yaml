@@ -1,0 +1,3 @@
+- ckpt_path=/work/main/multirun/reproduce/medium8-scaling-heatmap/constant_velocity
+- split=test
+- sampler=mr
